@@ -1,0 +1,32 @@
+# Jinja templates shipped inside the wheel: C, FMU model description, A2L, DBC, report HTML.
+"""Access to the project's Jinja templates.
+
+>>> env = environment()
+>>> env.trim_blocks
+True
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import jinja2
+
+TEMPLATE_DIR = Path(__file__).resolve().parent
+
+
+def environment() -> jinja2.Environment:
+    """A Jinja environment over this folder with whitespace control on and undefined names fatal."""
+    return jinja2.Environment(
+        loader=jinja2.FileSystemLoader(str(TEMPLATE_DIR)),
+        trim_blocks=True,
+        lstrip_blocks=True,
+        keep_trailing_newline=True,
+        undefined=jinja2.StrictUndefined,
+        autoescape=False,
+    )
+
+
+def render(name: str, **context) -> str:
+    """Render template ``name`` (path relative to this folder) with ``context``."""
+    return environment().get_template(name).render(**context)
