@@ -86,10 +86,23 @@ OPERATING: tuple[str, ...] = tuple(n for n, s in SIGNALS.items() if s.role == "o
 """Operating-point signals from the cycle: n_eng, tq_dem."""
 
 
+DIAGNOSTICS: dict[str, Signal] = _table(
+    ("p_exh", "kPa", "exhaust manifold pressure (absolute)", 50.0, 600.0, "diagnostic"),
+    ("w_tc", "rad/s", "turbocharger shaft speed", 0.0, 50000.0, "diagnostic"),
+    ("t_exh", "K", "exhaust manifold temperature", 250.0, 1600.0, "diagnostic"),
+    ("x_o2_im", "-", "oxygen mass fraction in the intake manifold", 0.0, 0.25, "diagnostic"),
+    ("egr_pos_act", "%", "EGR valve command after the air-path loop", 0.0, 100.0, "diagnostic"),
+    ("vgt_pos_act", "%", "VGT command after the air-path loop", 20.0, 100.0, "diagnostic"),
+    ("w_air", "kg/s", "compressor (fresh air) mass flow", 0.0, 1.0, "diagnostic"),
+    ("w_egr", "kg/s", "EGR mass flow", 0.0, 1.0, "diagnostic"),
+)
+"""Extra engine outputs that help diagnose a run; not part of the ECU or CAN contract."""
+
+
 def signal(name: str) -> Signal:
     """Look up a canonical signal, refusing unknown names with the list of valid ones."""
     try:
-        return SIGNALS[name]
+        return SIGNALS[name] if name in SIGNALS else DIAGNOSTICS[name]
     except KeyError:
         raise UserInputError(
             f"unknown signal '{name}'; expected one of {', '.join(SIGNALS)}"

@@ -17,7 +17,7 @@ TEMPLATE_DIR = Path(__file__).resolve().parent
 
 def environment() -> jinja2.Environment:
     """A Jinja environment over this folder with whitespace control on and undefined names fatal."""
-    return jinja2.Environment(
+    env = jinja2.Environment(
         loader=jinja2.FileSystemLoader(str(TEMPLATE_DIR)),
         trim_blocks=True,
         lstrip_blocks=True,
@@ -25,6 +25,10 @@ def environment() -> jinja2.Environment:
         undefined=jinja2.StrictUndefined,
         autoescape=False,
     )
+    # repr() of a float is the shortest string that reads back to the same double: exact
+    # constants in C and XML without a formatting choice per template.
+    env.filters["repr"] = repr
+    return env
 
 
 def render(name: str, **context) -> str:
