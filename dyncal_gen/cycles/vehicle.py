@@ -254,22 +254,33 @@ def _gear_schedule(car: Vehicle, speed_kmh: np.ndarray, accel: np.ndarray,
     target = np.full(n, car.idle_speed_rpm)
     rpm_per_kmh = [car.rpm_per_kmh(g) for g in range(1, car.gears + 1)]
     g = 1
-    was_open = True
+    coast_open = False  # clutch opened during a deceleration: stays open until it ends
+    standing = True
     for k in range(n):
         v = float(speed_kmh[k])
-        coasting_to_rest = accel[k] < 0.0 and v < car.declutch_below_kmh
-        if v < STANDSTILL_KMH or coasting_to_rest or declutched[k]:
-            was_open = True
+        decelerating = accel[k] < 0.0
+        if not decelerating:
+            coast_open = False
+        if v < STANDSTILL_KMH or declutched[k] or coast_open or (
+                decelerating and v < car.declutch_below_kmh):
+            standing = standing or v < STANDSTILL_KMH
+            coast_open = coast_open or decelerating
             continue
-        if was_open:
-            # Engaging from rest or from a coast: the lowest gear the schedule allows here.
+        if standing or mode[k - 1] == 0:
+            # Engaging from rest or after a coast (or at the start of a trace already moving):
+            # the lowest gear the schedule allows at this speed.
             g = 1 + sum(v >= u for u in car.upshift_kmh)
-            was_open = False
-        else:
+            standing = False
+        elif not decelerating:
             while g < car.gears and v >= car.upshift_kmh[g - 1]:
                 g += 1
             while g > 1 and v < car.downshift_kmh[g - 2]:
                 g -= 1
+        # Braking, the driver holds the gear for engine braking; once the engine would drop
+        # below idle, the clutch goes down and the car coasts to rest (no rev-matched downshifts).
+        if decelerating and g > 1 and v * rpm_per_kmh[g - 1] < car.idle_speed_rpm:
+            coast_open = True
+            continue
         # Never lug the engine below idle in a gear above first.
         while g > 1 and v * rpm_per_kmh[g - 1] < car.idle_speed_rpm:
             g -= 1
@@ -305,7 +316,9 @@ def _ramp_engine_speed(car: Vehicle, time_s: np.ndarray, mode: np.ndarray, gear:
     k0, n_from = -1, 0.0
     for k in range(1, n):
         changed = mode[k] != mode[k - 1] or gear[k] != gear[k - 1]
-        if changed and abs(target[k] - n_eng[k - 1]) > SPEED_JUMP_RPM:
+        # Launch slip blends continuously into idle and into first gear: no ramp there.
+        continuous = {mode[k - 1], mode[k]} == {1, 2} or (mode[k - 1], mode[k]) == (0, 1)
+        if changed and not continuous and abs(target[k] - n_eng[k - 1]) > SPEED_JUMP_RPM:
             k0, n_from = k, float(n_eng[k - 1])
         if k0 >= 0 and k - k0 < steps:
             alpha = (k - k0 + 1) / steps

@@ -154,3 +154,25 @@ def build_fmu(engine: str | os.PathLike | None, output: str | os.PathLike) -> Pa
         shutil.rmtree(build_dir)
         write_bytes_atomic(output, _zip_dir(unzipdir))
     return output
+
+
+def cache_dir() -> Path:
+    """Folder for built FMUs (``$DYNCAL_CACHE`` or ``~/.cache/dyncal``)."""
+    return Path(os.environ.get("DYNCAL_CACHE", Path.home() / ".cache" / "dyncal"))
+
+
+def cached_fmu(engine: str | os.PathLike | None = None) -> Path:
+    """The FMU for ``engine``, built once per distinct source and parameter content.
+
+    The file name carries a hash of everything the FMU is made from, so an edited
+    engine TOML or model source builds a new FMU and never reuses a stale one.
+    """
+    params = load_engine(None if engine is None else str(engine))
+    digest = hashlib.sha256()
+    for rel, data in sorted(render_sources(params).items()):
+        digest.update(rel.encode())
+        digest.update(data)
+    path = cache_dir() / "fmu" / f"{params.name}-{digest.hexdigest()[:16]}.fmu"
+    if not path.is_file():
+        build_fmu(engine, path)
+    return path
