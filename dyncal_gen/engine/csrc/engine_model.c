@@ -337,7 +337,9 @@ int engine_initialize(engine_t *m)
 
     line_reset(&m->egr_line, d_egr, m->egr_cmd);
     line_reset(&m->vgt_line, d_vgt, m->vgt_cmd);
-    line_reset(&m->nox_line, d_nox, 0.0);
+    /* The line is pushed at the start of each substep and the analyser is read at its end,
+     * one substep later: a line one sample shorter gives exactly nox(t) = nox_true(t - delay). */
+    line_reset(&m->nox_line, d_nox > 0 ? d_nox - 1 : 0, 0.0);
     memset(m->noise, 0, sizeof m->noise);
     engine_update_outputs(m);
     return 0;
