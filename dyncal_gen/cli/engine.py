@@ -113,7 +113,7 @@ def run_steady(args) -> int:
         params["airpath_mode"] = 1.0
     if port_map is not None and port_map.inputs is not None:
         point = {k: v for k, v in point.items() if k in port_map.inputs}
-    result = settle(fmu, point, parameters=params, max_time=args.max_time)
+    result = settle(fmu, point, parameters=params, port_map=port_map, max_time=args.max_time)
     result = {"inputs": point, "outputs": {k: v for k, v in result.items() if k not in ("settled", "settle_time_s")},
               "settled": result["settled"], "settle_time_s": result["settle_time_s"], "fmu": str(fmu)}
     if args.json:
