@@ -104,10 +104,11 @@ def test_cycle_maxima_and_distances():
 
 def test_eudc_envelope_of_default_vehicle():
     traj = operating_trajectory("eudc")
-    # The thesis's engine on the EUDC: 825-2068 rpm, -29 to 169 Nm.
+    # The thesis's engine on the EUDC: 825-2068 rpm, -29 to 169 Nm. Engine braking bottoms out
+    # at the default engine's own motoring torque, about -22 Nm at 2050 rpm.
     assert 780.0 <= traj.n_eng.min() <= 850.0
     assert 1900.0 <= traj.n_eng.max() <= 2150.0
-    assert -35.0 <= traj.tq_dem.min() <= -25.0
+    assert -35.0 <= traj.tq_dem.min() <= -18.0
     assert 140.0 <= traj.tq_dem.max() <= 180.0
     # The engine speed never jumps (imposed-speed engine model): gear changes are ramped.
     assert np.abs(np.diff(traj.n_eng)).max() <= 100.0
@@ -121,7 +122,9 @@ def test_vehicle_model_behaviour_on_the_eudc():
     np.testing.assert_allclose(traj.n_eng[standstill], car.idle_speed_rpm)
     assert np.all(np.abs(traj.tq_dem[standstill]) < 1.0)
     # Braking from 120 km/h in gear: the engine is driven, limited to its motoring torque.
-    assert traj.tq_dem[at[350.0]] == pytest.approx(car.motoring_torque_nm)
+    k = at[350.0]
+    assert traj.tq_dem[k] == pytest.approx(float(car.motoring_limit_nm(traj.n_eng[k])))
+    assert traj.tq_dem[k] < car.motoring_torque_nm < 0.0  # friction grows with speed
     # Steady 120 km/h needs positive torque, more than steady 70 km/h; accelerating more still.
     assert traj.tq_dem[at[340.0]] > traj.tq_dem[at[100.0]] > 0.0
     assert traj.tq_dem[at[330.0]] > traj.tq_dem[at[340.0]]

@@ -17,7 +17,7 @@ import numpy as np
 
 from ..errors import UserInputError
 from .csv_cycle import read_speed_csv
-from .modal import MODAL_NAMES, modal_cycle
+from .modal import modal_cycle
 from .random_steps import random_steps
 from .trajectory import Trajectory
 from .vehicle import Vehicle, engine_demand, load_vehicle

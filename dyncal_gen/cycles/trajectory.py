@@ -59,6 +59,14 @@ class Trajectory:
     tq_dem: np.ndarray
     """Demanded brake torque [Nm]; negative where the car drives the engine."""
 
+    def __post_init__(self):
+        # Frozen, so set through object.__setattr__: every column as a float array of one length.
+        for col in COLUMNS:
+            object.__setattr__(self, col, np.asarray(getattr(self, col), dtype=float))
+        sizes = {getattr(self, col).shape for col in COLUMNS}
+        if len(sizes) != 1 or len(sizes.pop()) != 1:
+            raise ValueError(f"trajectory {self.name!r}: columns must be 1-D arrays of one length")
+
     @property
     def samples(self) -> int:
         """Number of samples."""

@@ -12,8 +12,8 @@ follow it. :func:`engine_demand` walks the trace at 10 Hz and returns the engine
 * plus the engine's own inertia, ``J_engine dw/dt``, taken from the engine speed trace. With the
   clutch closed this is exactly the classic equivalent mass ``J_engine (i_gear i_final)^2 / r^2``;
   taking it from the speed trace keeps it right while the clutch slips or is open;
-* limited below by the engine's motoring torque: whatever more braking the car needs comes from
-  the friction brakes.
+* limited below by the engine's motoring torque (fuel cut, a line in engine speed): whatever
+  more braking the car needs comes from the friction brakes.
 
 Gears follow a shift schedule by vehicle speed with hysteresis. The clutch slips at launch, so
 the engine speed blends from idle to the first-gear speed up to ``clutch_engaged_kmh``; it opens
@@ -93,7 +93,11 @@ class Vehicle:
     engine_inertia_kgm2: float
     """Engine inertia with flywheel and clutch [kg m^2]."""
     motoring_torque_nm: float
-    """Most negative brake torque the engine gives when the car drives it (fuel cut) [Nm], <= 0."""
+    """Brake torque of the engine driven by the car with fuel cut, at idle speed [Nm], <= 0.
+    The engine cannot brake harder: whatever more the car needs comes from the friction brakes."""
+    motoring_torque_per_krpm: float
+    """Change of the motoring torque per 1000 rpm above idle [Nm/krpm], <= 0 (friction grows
+    with speed); 0 gives a constant limit."""
     accessory_torque_nm: float
     """Torque taken by accessories (alternator, pumps) at all times [Nm], >= 0."""
     clutch_engaged_kmh: float
@@ -113,6 +117,11 @@ class Vehicle:
     def rpm_per_kmh(self, gear: int) -> float:
         """Engine speed [rpm] per km/h of vehicle speed in ``gear`` with the clutch closed."""
         return self.overall_ratio(gear) / 3.6 / self.wheel_radius_m * _RPM_PER_RAD_S
+
+    def motoring_limit_nm(self, n_eng):
+        """Most negative brake torque [Nm] the engine gives at ``n_eng`` [rpm] (fuel cut)."""
+        return self.motoring_torque_nm + self.motoring_torque_per_krpm * (
+            np.asarray(n_eng, dtype=float) - self.idle_speed_rpm) / 1000.0
 
     def equivalent_mass_kg(self, gear: int) -> float:
         """Mass [kg] the road sees with the clutch closed in ``gear``: car, wheels and engine."""
@@ -137,6 +146,7 @@ _BOUNDS: dict[str, tuple[float | None, float | None]] = {
     "max_engine_speed_rpm": (1000.0, 10000.0),
     "engine_inertia_kgm2": (0.0, 5.0),
     "motoring_torque_nm": (-500.0, 0.0),
+    "motoring_torque_per_krpm": (-200.0, 0.0),
     "accessory_torque_nm": (0.0, 100.0),
     "clutch_engaged_kmh": (1.0, 50.0),
     "declutch_below_kmh": (0.0, 100.0),
@@ -373,6 +383,6 @@ def engine_demand(time_s: np.ndarray, speed_kmh: np.ndarray, car: Vehicle,
     if omega.size > 1:
         domega[:-1] = np.diff(omega) / np.diff(time_s)
     tq = clutch_torque + car.engine_inertia_kgm2 * domega + car.accessory_torque_nm
-    tq = np.maximum(tq, car.motoring_torque_nm)
+    tq = np.maximum(tq, car.motoring_limit_nm(n_eng))
     return EngineDemand(n_eng=n_eng, tq_dem=tq, gear=np.where(transmits, gear, 0),
                         clutch_closed=transmits)
