@@ -315,3 +315,24 @@ def test_engine_demand_direct_call_constant_speed():
     road = car.f0_n + car.f1_n_per_kmh * 100 + car.f2_n_per_kmh2 * 100**2
     expected_tq = road * car.wheel_radius_m / (car.overall_ratio(6) * car.driveline_efficiency)
     np.testing.assert_allclose(demand.tq_dem, expected_tq, rtol=1e-9)
+
+
+def test_shift_hysteresis_no_hunting():
+    car = load_vehicle(None)
+    t = np.arange(0, 601) / 10.0
+    # Speed wandering around the 3 -> 4 upshift speed, starting below it: one upshift, then
+    # the gear holds (the 4 -> 3 downshift speed is far below).
+    v = car.upshift_kmh[2] - 1.0 + 2.0 * np.sin(2 * np.pi * t / 10.0)
+    demand = engine_demand(t, v, car)
+    assert demand.gear[0] == 3
+    engaged = demand.gear[demand.gear > 0]
+    assert np.count_nonzero(np.diff(engaged)) == 1 and engaged[-1] == 4
+
+
+def test_trace_starting_at_speed_while_braking():
+    car = load_vehicle(None)
+    t = np.arange(0, 51) / 10.0
+    v = 100.0 - 4.0 * t  # braking from 100 km/h, first sample already moving
+    demand = engine_demand(t, v, car)
+    assert demand.gear[0] == 6 and demand.clutch_closed[0]
+    assert demand.tq_dem[0] == pytest.approx(float(car.motoring_limit_nm(demand.n_eng[0])))

@@ -265,7 +265,6 @@ def _gear_schedule(car: Vehicle, speed_kmh: np.ndarray, accel: np.ndarray,
     rpm_per_kmh = [car.rpm_per_kmh(g) for g in range(1, car.gears + 1)]
     g = 1
     coast_open = False  # clutch opened during a deceleration: stays open until it ends
-    standing = True
     for k in range(n):
         v = float(speed_kmh[k])
         decelerating = accel[k] < 0.0
@@ -273,14 +272,12 @@ def _gear_schedule(car: Vehicle, speed_kmh: np.ndarray, accel: np.ndarray,
             coast_open = False
         if v < STANDSTILL_KMH or declutched[k] or coast_open or (
                 decelerating and v < car.declutch_below_kmh):
-            standing = standing or v < STANDSTILL_KMH
             coast_open = coast_open or decelerating
             continue
-        if standing or mode[k - 1] == 0:
+        if k == 0 or mode[k - 1] == 0:
             # Engaging from rest or after a coast (or at the start of a trace already moving):
             # the lowest gear the schedule allows at this speed.
             g = 1 + sum(v >= u for u in car.upshift_kmh)
-            standing = False
         elif not decelerating:
             while g < car.gears and v >= car.upshift_kmh[g - 1]:
                 g += 1
