@@ -151,6 +151,9 @@ def parse(doc: dict, source: str | None) -> PolynomialController:
         regs.append(Regressor(sig, lag))
     if not regs or len(set(regs)) != len(regs):
         raise chk.fail("regressors", "a non-empty list of distinct (signal, lag) pairs")
+    unused = [s for s in sigs if s not in {r.signal for r in regs}]
+    if unused:
+        raise chk.fail("regressors", f"every input used by a regressor (unused: {', '.join(unused)})")
     raw_terms = chk.get(doc, "terms", "", kind=list)
     if not 1 <= len(raw_terms) <= MAX_TERMS:
         raise chk.fail("terms", f"1..{MAX_TERMS} terms", f"{len(raw_terms)} terms")
@@ -168,6 +171,9 @@ def parse(doc: dict, source: str | None) -> PolynomialController:
             raise chk.fail(f"{f}.powers", "each monomial once", list(pw))
         seen.add(pw)
         terms.append(Term(coef, pw))
+    idle = [f"{r.signal}(t-{r.lag})" for i, r in enumerate(regs) if all(t.powers[i] == 0 for t in terms)]
+    if idle:
+        raise chk.fail("terms", f"every regressor used by some term (unused: {', '.join(idle)})")
     prov = chk.get(doc, "provenance", "", default={}, kind=dict)
     return PolynomialController(name, inputs, output, tuple(regs), tuple(terms), ts, init, prov)
 
