@@ -77,6 +77,11 @@ def to_raw(v, m: int, c: int, sh: int, lo: int, hi: int) -> np.ndarray:
     return np.clip(rshr64(i64(v) * np.int64(m) + np.int64(c), sh), lo, hi)
 
 
+def raw_from_num(num, sh: int, lo: int, hi: int) -> np.ndarray:
+    """Interpolation numerator scaled by ``2**sh`` -> raw, rounded and clipped."""
+    return np.clip(rshr64(num, sh), lo, hi)
+
+
 def lerp_q15(a, b, frac) -> np.ndarray:
     """``a * (32768 - frac) + b * frac`` (the interpolation numerator, scaled by 2**15)."""
     f = i64(frac)
