@@ -74,6 +74,8 @@ def nonlinear_plant(n: int, seed: int = 0, noise: float = 0.0) -> Experiment:
 
 HW_TRUE_POLES = ((0.85, 0.6), (0.9 + 0.2j, 0.9 - 0.2j))
 """Poles of the two linear blocks of :func:`hammerstein_wiener_system` (input 1, input 2)."""
+HW_TRUE_ZEROS = (-0.5, 0.3)
+"""Zero of each linear block, kept away from the poles so every pole shows in the response."""
 
 
 def hammerstein_wiener_system(n: int, seed: int = 0, noise: float = 0.01) -> Experiment:
@@ -89,11 +91,12 @@ def hammerstein_wiener_system(n: int, seed: int = 0, noise: float = 0.01) -> Exp
     u = aprbs(n, 2, rng, 2, 20)
     w = [np.tanh(2.0 * u[:, 0]), u[:, 1] + 0.5 * u[:, 1] ** 2]
     z = np.zeros(n)
-    for wi, poles, zero in zip(w, HW_TRUE_POLES, (0.5, -0.3)):
+    for wi, poles, zero in zip(w, HW_TRUE_POLES, HW_TRUE_ZEROS):
         F = np.real(np.poly(poles))
         B = np.array([1.0, -zero])
         B = B * F.sum() / B.sum()  # unit static gain
-        z += lfilter(np.r_[0.0, B], F, wi)  # leading zero: one sample delay
+        # Leading zero: one sample delay. The blocks start at rest for their first input.
+        z += lfilter(np.r_[0.0, B], F, wi - wi[0]) + wi[0]
     y = 2.0 * z + 0.6 * z ** 2
     y = y + noise * float(np.std(y)) * rng.standard_normal(n)
     return Experiment(u, y, ("u1", "u2"), "y", f"hammerstein_wiener_system(seed={seed})")
