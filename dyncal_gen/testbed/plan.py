@@ -59,6 +59,8 @@ SIGNAL_KINDS = ("aprbs", "prbs", "chirp", "alternating", "constant")
 class TestPlan:
     """Channel values sample by sample, plus how the fuel is commanded."""
 
+    __test__ = False  # not a pytest test class, despite the name
+
     time_s: np.ndarray
     """Sample times, 0, dt, 2 dt, ..."""
     channels: dict = field(default_factory=dict)
@@ -158,9 +160,20 @@ def _limits(spec: dict, name: str, where: str, maps: dict, n_eng, tq_dem):
         if m not in maps:
             raise UserInputError(f"names map '{m}', which [maps] does not define", source=where,
                                  field=f"channels.{name}.map")
+        if n_eng is None or tq_dem is None:
+            raise UserInputError("a limit map needs n_eng and tq_dem channels or a cycle profile",
+                                 source=where, field=f"channels.{name}.map")
         cal = maps[m](n_eng, tq_dem)
-        lo = np.maximum(_num(spec, "floor", where, -np.inf), cal - _num(spec, "below", where, np.inf))
-        hi = np.minimum(_num(spec, "ceiling", where, np.inf), cal + _num(spec, "above", where, np.inf))
+        opt = {k: _num(spec, k, where) if k in spec else None for k in ("floor", "below", "above", "ceiling")}
+        lo = cal - opt["below"] if opt["below"] is not None else np.full_like(cal, -np.inf)
+        hi = cal + opt["above"] if opt["above"] is not None else np.full_like(cal, np.inf)
+        if opt["floor"] is not None:
+            lo = np.maximum(opt["floor"], lo)
+        if opt["ceiling"] is not None:
+            hi = np.minimum(opt["ceiling"], hi)
+        if not (np.all(np.isfinite(lo)) and np.all(np.isfinite(hi))):
+            raise UserInputError("a mapped limit needs floor or below, and ceiling or above",
+                                 source=where, field=f"channels.{name}")
         return lo, hi
     lo, hi = _num(spec, "min", where), _num(spec, "max", where)
     sig = SIGNALS[name]
