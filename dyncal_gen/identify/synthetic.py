@@ -67,7 +67,8 @@ def nonlinear_plant(n: int, seed: int = 0, noise: float = 0.0) -> Experiment:
     for t in range(n - 1):
         x1[t + 1] = 0.7 * x1[t] + 0.3 * fuel[t] * (1.0 + 0.6 * speed[t])
         x2[t + 1] = 0.92 * x2[t] + 0.08 * x1[t] - 0.05 * speed[t] * x2[t]
-    y = 100.0 * np.tanh(1.5 * x1 + 0.8 * x2) - 20.0 * speed
+    speed_prev = np.r_[speed[0], speed[:-1]]  # strictly proper: the output reacts one sample later
+    y = 100.0 * np.tanh(1.5 * x1 + 0.8 * x2) - 20.0 * speed_prev
     return Experiment(np.c_[fuel * 30.0, 800.0 + speed * 1400.0], y + noise * rng.standard_normal(n),
                       ("fuel", "speed"), "torque", f"nonlinear_plant(seed={seed})")
 
