@@ -30,7 +30,7 @@ import numpy as np
 
 from ..errors import UserInputError
 
-NORMALISATIONS = ("minmax", "standard")
+NORMALISATIONS = ("minmax", "standard", "none")
 
 
 @dataclass(frozen=True)
@@ -244,7 +244,8 @@ class Scaling:
 
     @classmethod
     def from_data(cls, x: np.ndarray, method: str = "minmax") -> "Scaling":
-        """Scaling that maps the columns of ``x`` to [-1, 1] (minmax) or zero mean, unit std."""
+        """Scaling that maps the columns of ``x`` to [-1, 1] (minmax), zero mean and unit std
+        (standard), or leaves them as they are (none)."""
         x = np.asarray(x, dtype=np.float64)
         if x.ndim == 1:
             x = x[:, None]
@@ -253,6 +254,8 @@ class Scaling:
             offset, scale = 0.5 * (hi + lo), 0.5 * (hi - lo)
         elif method == "standard":
             offset, scale = x.mean(axis=0), x.std(axis=0)
+        elif method == "none":  # physical units, e.g. polynomial terms to read as physical coefficients
+            offset, scale = np.zeros(x.shape[1]), np.ones(x.shape[1])
         else:
             raise UserInputError(f"unknown normalisation '{method}'; expected one of {NORMALISATIONS}",
                                  field="normalisation")

@@ -62,10 +62,15 @@ class PolynomialSettings:
     """FROLS stops after this many terms."""
     err_tolerance: float = 1e-6
     """FROLS stops when the unexplained share of output energy, 1 - sum(ERR), falls below this."""
+    prune_tolerance: float = 1e-5
+    """After FROLS, terms are dropped one at a time while dropping one raises the unexplained
+    share of output energy by less than this (greedy forward selection can pick a term that
+    later ones make redundant); 0 keeps every selected term."""
     input_delay_start: int = 1
     """Smallest input lag k (1: the output reacts one sample after the input)."""
     normalisation: str = "minmax"
-    """Signal normalisation kept with the model: ``minmax`` to [-1, 1] or ``standard``."""
+    """Signal normalisation kept with the model: ``minmax`` to [-1, 1], ``standard`` or ``none``.
+    Terms are monomials of the normalised signals, so only ``none`` gives physical coefficients."""
 
     def __post_init__(self):
         if self.regressors not in REGRESSOR_SETS:
@@ -139,6 +144,34 @@ def frols(P: np.ndarray, y: np.ndarray, max_terms: int, tol: float) -> tuple[lis
     return selected, err
 
 
+def prune(P: np.ndarray, y: np.ndarray, tol: float) -> list[int]:
+    """Backward elimination: indices of the columns of ``P`` kept.
+
+    Repeatedly refits without each column and drops the one whose removal
+    raises the residual energy least, while that rise stays below
+    ``tol * (y.y)``.
+    """
+    keep = list(range(P.shape[1]))
+    sigma = float(y @ y)
+
+    def resid(cols):
+        if not cols:
+            return sigma
+        th, *_ = np.linalg.lstsq(P[:, cols], y, rcond=None)
+        r = y - P[:, cols] @ th
+        return float(r @ r)
+
+    base = resid(keep)
+    while len(keep) > 1 and tol > 0:
+        trials = [(resid([c for c in keep if c != j]), j) for j in keep]
+        best, j = min(trials)
+        if (best - base) / sigma >= tol:
+            break
+        keep.remove(j)
+        base = best
+    return keep
+
+
 class PolynomialNarx(DynamicModel):
     """Polynomial NARX / second-order Volterra model (see module docstring)."""
 
@@ -188,6 +221,8 @@ class PolynomialNarx(DynamicModel):
         y = np.concatenate([yn[self.max_lag:] for _, yn in train])
         if self.settings.selection == "frols":
             idx, err = frols(P, y, self.settings.max_terms, self.settings.err_tolerance)
+            keep = prune(P[:, idx], y, self.settings.prune_tolerance)
+            idx, err = [idx[k] for k in keep], [err[k] for k in keep]
         else:
             idx, err = list(range(len(cands))), []
         self.terms = [cands[i] for i in idx]

@@ -101,3 +101,20 @@ def hammerstein_wiener_system(n: int, seed: int = 0, noise: float = 0.01) -> Exp
     y = 2.0 * z + 0.6 * z ** 2
     y = y + noise * float(np.std(y)) * rng.standard_normal(n)
     return Experiment(u, y, ("u1", "u2"), "y", f"hammerstein_wiener_system(seed={seed})")
+
+
+def escaping_map(n: int, seed: int = 0) -> Experiment:
+    """Chaotic logistic map (r = 4) measured with noise, input ``u`` nudging it slightly.
+
+    At r = 4 the map just fills [0, 1]; when the polynomial fitted to the noisy
+    samples overshoots, its free run leaves [0, 1] and diverges. Seed 3 with
+    300 samples does so for a degree-2 model with one input and one output lag:
+    a reproducible training run that must be refused.
+    """
+    rng = np.random.default_rng(seed)
+    u = aprbs(n, 1, rng, 1, 3)
+    y = np.empty(n)
+    y[0] = 0.3
+    for t in range(1, n):
+        y[t] = min(max(4.0 * y[t - 1] * (1.0 - y[t - 1]) + 0.01 * u[t - 1, 0], 0.0), 1.0)
+    return Experiment(u, y + 0.02 * rng.standard_normal(n), ("u",), "y", f"escaping_map(seed={seed})")
