@@ -107,7 +107,14 @@ def arm_measure(sources: list[Path], include: Path, objdir: Path) -> dict:
                 if sec == f".{key}" or sec.startswith(f".{key}."):
                     sections[key] += int(parts[1])
     nm = _run(["arm-none-eabi-nm", *[str(o) for o in objs]]).stdout
-    undefined = sorted({ln.split()[-1] for ln in nm.splitlines() if " U " in f" {ln.strip()} "})
+    defined, referenced = set(), set()
+    for ln in nm.splitlines():
+        parts = ln.split()
+        if len(parts) == 2 and parts[0] == "U":
+            referenced.add(parts[1])
+        elif len(parts) == 3:
+            defined.add(parts[2])
+    undefined = sorted(referenced - defined)   # what the objects need from outside (libraries)
     soft = [s for s in undefined if SOFT_FLOAT.search(s)]
     return {"flags": ["arm-none-eabi-gcc", *HOST_FLAGS, *ARM_FLAGS],
             "text_bytes": sections["text"], "rodata_bytes": sections["rodata"],

@@ -24,12 +24,19 @@ I32_MAX = 2**31 - 1
 
 def i64(x) -> np.ndarray:
     """As an int64 array."""
+    if isinstance(x, np.ndarray) and x.dtype == np.int64:
+        return x
     return np.asarray(x, dtype=np.int64)
+
+
+def _clamp(x, lo, hi) -> np.ndarray:
+    # np.minimum/np.maximum: same result as np.clip, much less overhead on small arrays
+    return np.minimum(np.maximum(x, lo), hi)
 
 
 def sat32(x) -> np.ndarray:
     """Saturate to int32."""
-    return np.clip(i64(x), I32_MIN, I32_MAX)
+    return _clamp(i64(x), I32_MIN, I32_MAX)
 
 
 def rshr64(x, sh: int) -> np.ndarray:
@@ -57,7 +64,7 @@ def sub32(a, b) -> np.ndarray:
 
 def clip32(x, lo: int, hi: int) -> np.ndarray:
     """Clamp to ``[lo, hi]``."""
-    return np.clip(i64(x), lo, hi)
+    return _clamp(i64(x), lo, hi)
 
 
 def requant32(x, frm: int, to: int) -> np.ndarray:
@@ -74,12 +81,12 @@ def from_raw(raw, m: int, c: int, sh: int) -> np.ndarray:
 
 def to_raw(v, m: int, c: int, sh: int, lo: int, hi: int) -> np.ndarray:
     """Q value -> raw uint16, clipped to ``[lo, hi]``."""
-    return np.clip(rshr64(i64(v) * np.int64(m) + np.int64(c), sh), lo, hi)
+    return _clamp(rshr64(i64(v) * np.int64(m) + np.int64(c), sh), lo, hi)
 
 
 def raw_from_num(num, sh: int, lo: int, hi: int) -> np.ndarray:
     """Interpolation numerator scaled by ``2**sh`` -> raw, rounded and clipped."""
-    return np.clip(rshr64(num, sh), lo, hi)
+    return _clamp(rshr64(num, sh), lo, hi)
 
 
 def lerp_q15(a, b, frac) -> np.ndarray:
@@ -90,7 +97,7 @@ def lerp_q15(a, b, frac) -> np.ndarray:
 
 def prelookup_even(pos_q15, n: int) -> tuple[np.ndarray, np.ndarray]:
     """Index and Q15 fraction from a position (in breakpoint steps, Q15), clipped to the table."""
-    pos = np.clip(i64(pos_q15), 0, (n - 1) << 15)
+    pos = _clamp(i64(pos_q15), 0, (n - 1) << 15)
     idx = pos >> 15
     frac = pos & 0x7FFF
     last = idx >= n - 1
@@ -100,7 +107,7 @@ def prelookup_even(pos_q15, n: int) -> tuple[np.ndarray, np.ndarray]:
 def prelookup_explicit(raw, bps: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Index and Q15 fraction on explicit raw breakpoints (linear search from the start)."""
     bps = i64(bps)
-    x = np.clip(i64(raw), bps[0], bps[-1])
+    x = _clamp(i64(raw), bps[0], bps[-1])
     idx = np.zeros_like(x)
     for k in range(1, len(bps) - 1):   # the C walks up while x >= bp[i + 1]
         idx = np.where(x >= bps[k], k, idx)

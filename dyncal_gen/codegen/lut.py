@@ -101,7 +101,7 @@ class LookupModel:
         """Raw inputs -> raw output, exactly as the C computes it."""
         pre = []
         for a in self.axes:
-            x = np.clip(im.i64(raw[a["signal"]]), a["raw_lo"], a["raw_hi"])
+            x = im.clip32(raw[a["signal"]], a["raw_lo"], a["raw_hi"])
             if a["even"]:
                 pre.append(im.prelookup_even(im.from_raw(x, a["m"], a["c"], a["sh"]), a["n"]))
             else:

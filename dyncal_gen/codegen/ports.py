@@ -56,7 +56,7 @@ class InputConversion:
 
     def model(self, raw) -> np.ndarray:
         """Bit-exact conversion."""
-        r = np.clip(im.i64(raw), self.raw_lo, self.raw_hi)
+        r = im.clip32(raw, self.raw_lo, self.raw_hi)
         return im.from_raw(r, self.m, self.c, self.sh)
 
 

@@ -90,9 +90,11 @@ def render_element(design, banner: str) -> dict[str, str]:
     return {f"dyncal_{design.name}.h": header, f"dyncal_{design.name}.c": source}
 
 
-def render_fixpt(banner: str) -> str:
-    """The fixed-point support header."""
-    return _env().get_template("c/dyncal_fixpt.h.j2").render(banner=banner)
+def render_fixpt(banner: str) -> dict[str, str]:
+    """The fixed-point support library: ``dyncal_fixpt.h`` and ``dyncal_fixpt.c``."""
+    env = _env()
+    return {name: env.get_template(f"c/{name}.j2").render(banner=banner)
+            for name in ("dyncal_fixpt.h", "dyncal_fixpt.c")}
 
 
 def render_ecu(set_name: str, designs: dict, input_signals, banner: str) -> dict[str, str]:

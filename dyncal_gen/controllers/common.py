@@ -45,7 +45,7 @@ _C_KEYWORDS = frozenset(
 _IDENT = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
 
 
-def check_c_name(name: Any, source: str | None, field: str) -> str:
+def check_c_name(name: Any, source: str | None, field: str, max_len: int = 40) -> str:
     """Return ``name`` if it can become part of a C, A2L and DBC identifier, else refuse it.
 
     A name must be a C identifier (ASCII letter or underscore, then letters,
@@ -65,8 +65,9 @@ def check_c_name(name: Any, source: str | None, field: str) -> str:
     if name.startswith("_"):
         raise UserInputError(f"'{name}' starts with '_' (reserved in C); choose another name",
                              source=source, field=field)
-    if len(name) > 40:
-        raise UserInputError(f"name '{name}' is longer than 40 characters", source=source, field=field)
+    if len(name) > max_len:
+        raise UserInputError(f"name '{name}' is longer than {max_len} characters", source=source,
+                             field=field)
     return name
 
 

@@ -109,7 +109,7 @@ def demo_torque_curve() -> LookupMap:
 
 def demo_static_set() -> EcuSet:
     """Four 16 x 16 maps, one per actuator."""
-    return make_set("static", {a: demo_map(a) for a in ("m_inj", "soi", "egr_pos", "vgt_pos")})
+    return make_set("maps", {a: demo_map(a) for a in ("m_inj", "soi", "egr_pos", "vgt_pos")})
 
 
 def demo_pi_boost() -> PIController:
