@@ -62,8 +62,11 @@ def nonlinear_plant(n: int, seed: int = 0, noise: float = 0.0) -> Experiment:
     rng = np.random.default_rng(seed)
     u = aprbs(n, 2, rng, 4, 30)
     fuel, speed = 0.5 * (u[:, 0] + 1.0), 0.5 * (u[:, 1] + 1.0)
-    x1 = np.zeros(n)
-    x2 = np.zeros(n)
+    x1 = np.empty(n)
+    x2 = np.empty(n)
+    # Start at rest for the first inputs, as a test bed run starts from a settled point.
+    x1[0] = fuel[0] * (1.0 + 0.6 * speed[0])
+    x2[0] = 0.08 * x1[0] / (0.08 + 0.05 * speed[0])
     for t in range(n - 1):
         x1[t + 1] = 0.7 * x1[t] + 0.3 * fuel[t] * (1.0 + 0.6 * speed[t])
         x2[t + 1] = 0.92 * x2[t] + 0.08 * x1[t] - 0.05 * speed[t] * x2[t]
