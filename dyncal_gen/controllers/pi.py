@@ -8,11 +8,11 @@ File format (``kind = "pi"``)::
 
 Per step, with ``e = sp - meas`` (both clipped to their ranges, physical units)::
 
-    i_new = i + ki * Ts * e
-    if kp*e + i_new is above the output range and ki*e > 0, or below it and ki*e < 0:
-        i_new = i                      # do not integrate further into saturation
+    p = kp * e;  di = ki * Ts * e
+    if di < 0: i_new = max(i + di, min(i, out_lo - p))   # integrate down until the command
+    if di > 0: i_new = min(i + di, max(i, out_hi - p))   # reaches its limit, never beyond
     i = clip(i_new, out_lo, out_hi)    # integrator never leaves the actuator range
-    u = clip(kp * e + i, out_lo, out_hi)
+    u = clip(p + i, out_lo, out_hi)
 
 ``kp`` is in output units per error unit, ``ki`` in output units per error unit
 and second. Set-point and measurement must have the same unit.
@@ -113,10 +113,12 @@ class PIReference:
         if self._i is None:
             self._i = np.full(np.shape(e), c.initial)
         lo, hi = c.output.lo, c.output.hi
+        p = c.kp * e
         di = c.ki * c.sample_time_s * e
         cand = self._i + di
-        u_cand = c.kp * e + cand
-        hold = ((u_cand > hi) & (di > 0)) | ((u_cand < lo) & (di < 0))
-        self._i = np.clip(np.where(hold, self._i, cand), lo, hi)
-        u = np.clip(c.kp * e + self._i, lo, hi)
+        down = np.maximum(cand, np.minimum(self._i, lo - p))
+        up = np.minimum(cand, np.maximum(self._i, hi - p))
+        i_new = np.where(di < 0, down, np.where(di > 0, up, cand))
+        self._i = np.clip(i_new, lo, hi)
+        u = np.clip(p + self._i, lo, hi)
         return {c.output.signal: u}
