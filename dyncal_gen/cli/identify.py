@@ -167,9 +167,10 @@ def _check_validation(val, max_lag: int):
 
 
 def run(args) -> int:
-    import torch
+    if args.model in ("narx", "ssnn", "auto") and not args.evaluate:
+        import torch
 
-    torch.set_num_threads(1)  # small networks: threads only cost; also keeps results reproducible
+        torch.set_num_threads(1)  # small networks: threads only cost; also keeps results reproducible
     if args.evaluate:
         return _evaluate(args)
     if not args.inputs or not args.output:

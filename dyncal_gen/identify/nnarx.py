@@ -27,7 +27,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-import torch
 
 from ..errors import UserInputError
 from .base import DynamicModel
@@ -110,6 +109,8 @@ def forward(theta: np.ndarray, R: np.ndarray, shapes) -> np.ndarray:
 
 def _torch_net(shapes):
     """One-sample network ``f(theta, r) -> scalar`` in torch, for per-sample gradients."""
+    import torch  # imported when training: fitting or loading other structures needs no torch
+
     def f(theta, r):
         layers = unpack(theta, shapes)
         h = r
@@ -122,6 +123,8 @@ def _torch_net(shapes):
 
 def per_sample_gradients(theta: np.ndarray, R: np.ndarray, shapes) -> tuple[np.ndarray, np.ndarray]:
     """d f / d theta (N x P) and d f / d r (N x n_r) for every row of ``R`` (torch.func, float64)."""
+    import torch
+
     f = _torch_net(shapes)
     g = torch.func.vmap(torch.func.grad(f, argnums=(0, 1)), in_dims=(None, 0))
     with torch.no_grad():

@@ -27,7 +27,6 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-import torch
 
 from ..errors import UserInputError
 from .base import DynamicModel
@@ -83,6 +82,8 @@ def _act_np(a, kinds):
 
 
 def _act_torch(a, kinds):
+    import torch  # imported when training: simulating or loading a model needs no torch
+
     return torch.where(kinds == 0, torch.tanh(a), torch.where(kinds == 1, torch.sigmoid(a), a))
 
 
@@ -127,15 +128,23 @@ class SsnnModel(DynamicModel):
                 i += l
             Cs.append(theta[i:i + l])
             i += l
-        cat = torch.cat if isinstance(theta, torch.Tensor) else np.concatenate
-        stack = torch.stack if isinstance(theta, torch.Tensor) else np.stack
+        if isinstance(theta, np.ndarray):
+            cat, stack = np.concatenate, np.stack
+        else:
+            import torch
+
+            cat, stack = torch.cat, torch.stack
         W = cat(Ws, 0)
         b = cat(bs, 0) if bs else W[:, 0] * 0.0
         return W, b, stack(Cs, 0)
 
     def _kinds(self, as_torch=False):
         k = np.array([ACTIVATIONS.index(a) for a in self.settings.activations] * self.settings.n_states)
-        return torch.from_numpy(k) if as_torch else k
+        if as_torch:
+            import torch
+
+            return torch.from_numpy(k)
+        return k
 
     # ---- numpy simulation ------------------------------------------------------------------------
     def _g(self, theta, x1, un):
@@ -243,6 +252,8 @@ class SsnnModel(DynamicModel):
 
     # ---- training ----------------------------------------------------------------------------------
     def _torch_parts(self, n_inputs):
+        import torch
+
         kinds = self._kinds(as_torch=True)
         n = self.settings.n_states
 
@@ -268,6 +279,8 @@ class SsnnModel(DynamicModel):
         return step, x0, io
 
     def _free_run_jacobian(self, theta, data):
+        import torch
+
         n_u = data[0][0].shape[1]
         step, x0, _ = self._torch_parts(n_u)
         jstep = torch.func.vmap(torch.func.jacrev(step, argnums=(0, 1)), in_dims=(None, 0, 0))
@@ -293,6 +306,8 @@ class SsnnModel(DynamicModel):
             return np.concatenate([self._states(theta, un, float(yn[0]))[1:, 0] - yn[1:] for un, yn in data])
 
     def _fit_n(self, train, validation) -> None:
+        import torch
+
         s = self.settings
         n_u = train[0][0].shape[1]
         n, l, d = self._dims(n_u)
