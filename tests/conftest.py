@@ -44,3 +44,16 @@ def v6_fmu(tmp_path_factory):
     from dyncal_gen.engine.build import build_fmu
 
     return build_fmu("v6-3.0l", tmp_path_factory.mktemp("fmu") / "v6-3.0l.fmu")
+
+
+@pytest.fixture(scope="session")
+def fueling_run(tmp_path_factory, engine_fmu):
+    """The shipped fueling APRBS plan played on passenger-1.5l once per session (test-bed outputs)."""
+    from pathlib import Path
+
+    from dyncal_gen.testbed.session import run_session
+
+    plan = Path(__file__).resolve().parents[1] / "projects" / "plans" / "fueling_aprbs.toml"
+    out = tmp_path_factory.mktemp("fueling-run")
+    summary = run_session(plan, out, engine_fmu)
+    return out, summary

@@ -130,7 +130,7 @@ def test_plan_csv_round_trip_and_refusals(tmp_path):
         TestPlan.read_csv(bad)
 
 
-def test_excite_runs_the_fueling_plan_on_the_fmu(cli, tmp_path):
+def test_excite_runs_the_fueling_plan_on_the_fmu(cli, tmp_path, fueling_run):
     out = tmp_path / "run"
     proc = cli("excite", str(PLANS / "fueling_aprbs.toml"), "-o", str(out), "--json")
     assert proc.returncode == 0, proc.stderr
@@ -146,10 +146,8 @@ def test_excite_runs_the_fueling_plan_on_the_fmu(cli, tmp_path):
     # the fuel loop tracked the EUDC torque
     err = csv["tq_brk"] - csv["tq_dem"]
     assert np.sqrt(np.mean(err ** 2)) < 8.0
-    # same plan, same bytes
-    out2 = tmp_path / "run2"
-    cli("excite", str(PLANS / "fueling_aprbs.toml"), "-o", str(out2), check=True)
-    assert (out / "log.csv").read_bytes() == (out2 / "log.csv").read_bytes()
+    # same plan, same bytes (the session's run of the same plan went through the API)
+    assert (out / "log.csv").read_bytes() == (fueling_run[0] / "log.csv").read_bytes()
 
 
 def test_excite_refuses_an_unknown_channel(cli, tmp_path):

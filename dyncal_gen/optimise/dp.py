@@ -165,7 +165,8 @@ def solve(model: AffineStateModel, prob: DPProblem, x0: float, chunk_bytes: int 
     V = np.empty((N + 1, len(xg)))
     V[N] = np.where(np.abs(xg - target_N) <= tol + 1e-12, 0.0, prob.terminal_cost)
     n_x = len(xg)
-    rows = max(1, int(chunk_bytes // (4 * U.shape[1])))
+    # chunks bounded by memory, and at least one per thread
+    rows = max(1, min(int(chunk_bytes // (4 * U.shape[1])), -(-n_x // max(1, threads))))
     peak = 4 * U.shape[1] * min(rows, n_x) * 4
     scale = np.float32(model.a / dx)
     q32 = u_cost.astype(np.float32)
