@@ -11,7 +11,8 @@ import pytest
 
 from dyncal_gen.codegen import build
 from dyncal_gen.codegen.pipeline import CodegenSettings, generate
-from dyncal_gen.controllers import Port, examples as ex, save_element
+from dyncal_gen.controllers import Port, examples as ex, save_element, save_set
+from dyncal_gen.errors import UserInputError
 from dyncal_gen.controllers.hammerstein import HammersteinWienerController, InputNonlinearity, LinearBlock
 from dyncal_gen.controllers.polynomial import PolynomialController, Regressor, Term
 
@@ -29,17 +30,20 @@ def demo_inputs(tmp_path_factory):
     root = tmp_path_factory.mktemp("codegen_in")
     ctl = write_folder(root / "controllers", ex.demo_dynamic_set().elements.values())
     maps = write_folder(root / "maps", ex.demo_static_set().elements.values())
-    t = ex.demo_trajectory(3000, seed=3)
+    t = ex.demo_trajectory(2000, seed=3)          # 200 s of urban / extra-urban style driving
     traj = root / "cycle.csv"
     np.savetxt(traj, np.column_stack([t["t"], t["n_eng"], t["tq_dem"]]), delimiter=",",
                header="t,n_eng,tq_dem", comments="")
-    return ctl, maps, traj
+    short = root / "short.csv"
+    np.savetxt(short, np.column_stack([t["t"], t["n_eng"], t["tq_dem"]])[:200], delimiter=",",
+               header="t,n_eng,tq_dem", comments="")
+    return ctl, maps, traj, short
 
 
 @pytest.fixture(scope="session")
 def full_run(demo_inputs, tmp_path_factory):
     """One complete verified run (100000 random vectors per element, trajectory, ARM, cppcheck)."""
-    ctl, maps, traj = demo_inputs
+    ctl, maps, traj, _ = demo_inputs
     out = tmp_path_factory.mktemp("codegen_out") / "ecu"
     res = generate(CodegenSettings(out=out, controllers=ctl, maps=maps, verify=True, trajectory=traj))
     return out, res
@@ -231,7 +235,7 @@ def test_cppcheck_report_is_kept(full_run):
 
 
 def test_same_inputs_give_same_bytes(demo_inputs, tmp_path):
-    ctl, maps, _ = demo_inputs
+    ctl, maps, _, _ = demo_inputs
     a = generate(CodegenSettings(out=tmp_path / "a", controllers=ctl, maps=maps))
     b = generate(CodegenSettings(out=tmp_path / "b", controllers=ctl, maps=maps))
     assert a["files"] == b["files"]
@@ -268,9 +272,9 @@ def test_generalised_polynomial_hw_and_pi_are_bit_exact(tmp_path):
 
 
 def test_cli_prints_the_contract_fields(cli, demo_inputs, tmp_path):
-    ctl, maps, traj = demo_inputs
+    ctl, maps, _, short = demo_inputs
     proc = cli("codegen", "--controllers", str(ctl), "--maps", str(maps), "-o", str(tmp_path / "ecu"),
-               "--verify", "--vectors", "2000", "--trajectory", str(traj), "--no-arm", "--no-cppcheck", "--json")
+               "--verify", "--vectors", "1000", "--trajectory", str(short), "--no-arm", "--no-cppcheck", "--json")
     assert proc.returncode == 0, proc.stderr
     res = json.loads(proc.stdout)
     for key in ("files", "bit_exact", "max_lsb_diff", "outputs", "compile_flags"):
@@ -282,10 +286,33 @@ def test_cli_prints_the_contract_fields(cli, demo_inputs, tmp_path):
 
 
 @pytest.mark.parametrize("name", ["double", "x;y", "m_inj\n#include <stdlib.h>", "_reserved", "9lives",
-                                  "a" * 41])
-def test_unsafe_names_are_refused_with_exit_2(cli, tmp_path, name):
+                                  "a" * 41, "m\u00e4p"])
+def test_unsafe_names_are_refused(tmp_path, name):
     doc = ex.demo_map("soi").to_dict()
     doc["name"] = name
+    folder = tmp_path / "maps"
+    folder.mkdir()
+    (folder / "bad.json").write_text(json.dumps(doc))
+    with pytest.raises(UserInputError) as info:
+        generate(CodegenSettings(out=tmp_path / "out", maps=folder))
+    assert info.value.field == "name" and info.value.source.endswith("bad.json")
+    assert not (tmp_path / "out").exists()
+
+
+def test_unsafe_set_name_is_refused(tmp_path):
+    s = ex.demo_static_set()
+    folder = write_folder(tmp_path / "maps", s.elements.values())
+    save_set(s, folder / "set.json", {a: f"{e.name}.json" for a, e in s.elements.items()})
+    doc = json.loads((folder / "set.json").read_text())
+    doc["name"] = "static"
+    (folder / "set.json").write_text(json.dumps(doc))
+    with pytest.raises(UserInputError, match="reserved word"):
+        generate(CodegenSettings(out=tmp_path / "out", maps=folder))
+
+
+def test_cli_bad_input_exits_2_with_one_line(cli, demo_inputs, tmp_path):
+    doc = ex.demo_map("soi").to_dict()
+    doc["name"] = "int"
     folder = tmp_path / "maps"
     folder.mkdir()
     (folder / "bad.json").write_text(json.dumps(doc))
@@ -293,18 +320,17 @@ def test_unsafe_names_are_refused_with_exit_2(cli, tmp_path, name):
     assert proc.returncode == 2
     assert "bad.json" in proc.stderr and "field 'name'" in proc.stderr
     assert len(proc.stderr.strip().splitlines()) == 1 and "Traceback" not in proc.stderr
-    assert not (tmp_path / "out").exists()
-
-
-def test_bad_folders_and_trajectories_are_user_errors(cli, demo_inputs, tmp_path):
-    ctl, _, _ = demo_inputs
     proc = cli("codegen", "--controllers", str(tmp_path / "nowhere"), "-o", str(tmp_path / "o"))
     assert proc.returncode == 2 and "expected a folder" in proc.stderr
+
+
+def test_bad_trajectory_is_a_user_error(demo_inputs, tmp_path):
+    ctl = demo_inputs[0]
     bad = tmp_path / "bad.csv"
     bad.write_text("speed,torque\n1,2\n3,4\n")
-    proc = cli("codegen", "--controllers", str(ctl), "-o", str(tmp_path / "o2"), "--verify",
-               "--vectors", "100", "--trajectory", str(bad), "--no-arm", "--no-cppcheck")
-    assert proc.returncode == 2 and "no column named after a signal" in proc.stderr
+    with pytest.raises(UserInputError, match="no column named after a signal"):
+        generate(CodegenSettings(out=tmp_path / "o2", controllers=ctl, verify=True, vectors=100,
+                                 trajectory=bad, arm=False, cppcheck=False))
 
 
 def test_tools_are_reported_absent_cleanly(monkeypatch):

@@ -225,9 +225,14 @@ class HammersteinWienerModel:
         for c, x in zip(ctx["inputs_hw"], xs):
             i = c["i"]
             v = im.add32(np.full(shape, c["off"], np.int64), im.mul32(x, c["lin"], c["sh_lin"]))
-            for wk, bk, ak in zip(c["wq"], c["bq"], c["aq"]):
-                s = im.clip32(im.add32(im.mul32(x, wk, c["sh_w"]), bk), -smax, smax)
-                v = im.add32(v, im.mul32(sigmoid_q30(s), ak, c["sh_a"]))
+            if c["wq"]:
+                # every unit at once (rows), then the C's sequential saturating sum over units
+                wq, bq, aq = (np.asarray(c[k], np.int64).reshape((-1,) + (1,) * x.ndim)
+                              for k in ("wq", "bq", "aq"))
+                s = im.clip32(im.add32(im.mul32(x[None], wq, c["sh_w"]), bq), -smax, smax)
+                terms = im.mul32(sigmoid_q30(s), aq, c["sh_a"])
+                for t in terms:
+                    v = im.add32(v, t)
             hist = [v] + self.vh[i]          # hist[d] = v(t - d)
             z = np.zeros(shape, np.int64)
             for j, t in enumerate(c["taps"]):

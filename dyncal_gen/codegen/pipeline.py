@@ -242,7 +242,9 @@ def _build_and_verify(st, out: Path, designs: dict, set_designs: dict, sets: lis
         libs[name] = f"lib/libdyncal_ecu_{name}.so"
     lib = build.VerifyLibrary(verify_so)
     rng = np.random.default_rng(st.seed)
-    lanes = 100
+    # many short independent runs: numpy's per-step overhead is paid per step, not per lane,
+    # and 200 steps let every recurrence settle (the demo controllers contract within ~20)
+    lanes = min(500, max(1, st.vectors))
     steps = max(1, math.ceil(st.vectors / lanes))
     traj = verify.read_trajectory(Path(st.trajectory)) if st.trajectory else None
     outputs, traj_results = {}, {}

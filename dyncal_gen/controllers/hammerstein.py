@@ -197,8 +197,11 @@ class HammersteinWienerReference:
         total = np.zeros(shape)
         for i, (x, nl, lb) in enumerate(zip(xs, c.input_nonlinearity, c.linear_block)):
             v = nl.offset + nl.linear * x
-            for w, b, a in zip(nl.weights, nl.biases, nl.output_weights):
-                v = v + a * sigmoid(w * x + b)
+            if nl.weights:   # all units at once: rows = units
+                col = (-1,) + (1,) * np.ndim(x)
+                w, b, a = (np.reshape(np.asarray(q, dtype=np.float64), col)
+                           for q in (nl.weights, nl.biases, nl.output_weights))
+                v = v + np.sum(a * sigmoid(w * x + b), axis=0)
             vh = [v] + self._v[i]            # vh[d] = v(t - d)
             z = sum(bj * vh[lb.nk + j] for j, bj in enumerate(lb.b))
             z = z - sum(fj * self._z[i][j] for j, fj in enumerate(lb.f))
