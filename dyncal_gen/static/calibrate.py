@@ -1,0 +1,256 @@
+# `dyncal static` end to end: DoE on the engine, response models, grid NLP, verification, filled maps.
+"""The conventional static calibration (thesis section 2.2.1; MATLAB MBC/CAGE style).
+
+1. Speed x torque grid over the engine envelope (speed idle..rated; torque from the lowest
+   motoring torque to the highest smoke-limited full-load torque).
+2. A scrambled Sobol steady-state DoE per speed line on the settled FMU, cubic response models.
+3. One NLP over all cells (:mod:`.optimise`): minimum fuel at the cell's torque under the
+   variant's emission limits, with a smoothness penalty.
+4. Verification on the settled FMU with the fuel corrected by secant to meet the torque; the
+   measured-minus-modelled residuals correct the models at each cell and the NLP is solved
+   again (a few rounds), so the final maps meet their limits on the engine, not only on the
+   models.
+5. Cells no setting reaches (above smoke-limited full load, below motoring) are marked, filled
+   from their neighbours (:func:`.grid.fill_infeasible`) and listed.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..controllers.common import Port
+from ..controllers.lookup import Axis, LookupMap
+from ..errors import UserInputError
+from ..signals import ACTUATORS
+from .doe import run_doe
+from .grid import fill_infeasible, residence_weights
+from .models import RESPONSE_MODELS, fit_line, fit_summary, transform
+from .optimise import SLACK_TOL, initial_guess, optimise_grid, predict_grid
+from .settings import DEFAULT_SPEEDS, ENGINE_SPEEDS, StaticSettings
+from .verify import verify_cells
+
+ROUNDS = 3
+"""Optimise-verify rounds (the residual correction converges in two or three)."""
+INFEASIBLE_TOL = 5e-3
+"""Emission slack (log or relative units) above which a limit counts as not met."""
+FULL_LOAD_MARGIN_NM = 2.0
+"""Cells within this of the modelled full-load torque are left to the verification to decide."""
+
+VARIANT_TAGS = {"pointwise": "pointwise", "cycle-weighted": "cycle_weighted"}
+
+
+@dataclass(frozen=True, eq=False)
+class StaticResult:
+    """Maps and the record of how they were made."""
+
+    maps: dict
+    """Actuator -> :class:`~dyncal_gen.controllers.LookupMap` over (n_eng, tq_dem)."""
+    set_name: str
+    """Name of the ECU set (``static_pointwise`` / ``static_cycle_weighted``)."""
+    report: dict
+    """Grid, fit, filled cells, verification figures (JSON-ready)."""
+
+
+def speed_axis(engine: str, settings: StaticSettings) -> np.ndarray:
+    """Speed breakpoints: even from idle to rated."""
+    lo, hi = settings.speed_range or ENGINE_SPEEDS.get(str(engine), DEFAULT_SPEEDS)
+    if not 0 < lo < hi:
+        raise UserInputError(f"expected idle < rated speed, got {lo:g}..{hi:g} rpm", source="--speed-range")
+    return np.linspace(lo, hi, settings.grid[0])
+
+
+def _full_load(models, lines, settings: StaticSettings, seed: int) -> np.ndarray:
+    """Smoke-limited full-load torque per speed line.
+
+    A dense search on the models, but never more than 5 % above the best torque measured at
+    the smoke limit (the models extrapolate where the DoE had few lean points).
+    """
+    from .doe import sobol_plan
+
+    pts = sobol_plan(4096, settings.bounds, seed + 99991)
+    pts[:512, 0] = settings.bounds.m_inj[1]  # full fuel is where full load usually sits
+    out = []
+    for lm, line in zip(models, lines):
+        p = lm.predict(pts)
+        ok = p["phi"] <= 1.0 / settings.lambda_min
+        modelled = float(p["tq_brk"][ok].max()) if ok.any() else -np.inf
+        lean = line.outputs["lambda_o"] >= settings.lambda_min
+        measured = float(line.outputs["tq_brk"][lean].max()) if lean.any() else -np.inf
+        out.append(min(modelled, measured + 0.05 * abs(measured)))
+    return np.array(out)
+
+
+def _limit_errors(sol, cells_of, settings: StaticSettings, speeds, torques, cycle_name: str):
+    """Raise UserInputError naming the emission constraint the NLP could not meet, and by how much."""
+    if settings.variant == "cycle-weighted":
+        for key, lim, unit, opt in (("nox", settings.nox_limit, "ppm", "--nox-limit"),
+                                    ("pm", settings.pm_limit, "g/h", "--pm-limit")):
+            s = sol.cycle_slack[key]
+            if s > INFEASIBLE_TOL:
+                raise UserInputError(
+                    f"cycle mean {key.upper()} limit {lim:g} {unit} cannot be met on the {cycle_name} "
+                    f"(lowest reachable about {lim * (1 + s):.4g} {unit}, over by {lim * s:.3g} {unit})",
+                    source=opt)
+    for key, slack, lim, unit, opt in (
+            ("NOx", sol.nox_slack, settings.nox_limit if settings.variant == "pointwise"
+             else settings.outside_nox_limit_ppm, "ppm", "--nox-limit"),
+            ("PM", sol.pm_slack, settings.pm_limit, "g/h", "--pm-limit")):
+        bad = (slack > INFEASIBLE_TOL) & cells_of
+        if bad.any():
+            i, j = np.unravel_index(np.argmax(np.where(bad, slack, -1)), slack.shape)
+            reach = lim * np.exp(slack[i, j])
+            raise UserInputError(
+                f"point-wise {key} limit {lim:g} {unit} cannot be met at {int(bad.sum())} of "
+                f"{int(cells_of.sum())} cells (worst {speeds[i]:.0f} rpm / {torques[j]:.1f} Nm: lowest "
+                f"reachable about {reach:.4g} {unit}, over by {reach - lim:.3g} {unit})", source=opt)
+
+
+def calibrate(fmu, engine: str, settings: StaticSettings, progress=None) -> StaticResult:
+    """Make the four speed x torque maps for ``engine`` (its FMU at ``fmu``).
+
+    Parameters
+    ----------
+    fmu : path
+        Engine FMU (settled-point measurements run on it).
+    engine : str
+        Engine name (speed envelope, provenance).
+    settings : StaticSettings
+        Grid, variant, limits, DoE.
+    progress : callable, optional
+        Called with one-line progress messages.
+    """
+    from ..cycles import operating_trajectory
+
+    say = progress or (lambda msg: None)
+    t0 = time.perf_counter()
+    b = settings.bounds
+    speeds = speed_axis(engine, settings)
+    ns, nt = settings.grid
+    traj = operating_trajectory(settings.cycle)
+
+    # 1-2: DoE and models. Zero-fuel points give the motoring torque of every speed line.
+    motoring_pts = [[0.0, -6.0, 0.0, v] for v in (b.vgt_pos[1], 0.5 * sum(b.vgt_pos), b.vgt_pos[0])]
+    say(f"DoE: {settings.doe.points_per_speed} Sobol points x {ns} speed lines on the settled engine")
+    lines = run_doe(fmu, speeds, b, settings.doe, settings.seed,
+                    extra={i: motoring_pts for i in range(ns)})
+    t_doe = time.perf_counter() - t0
+    models = [fit_line(line, b) for line in lines]
+    fit = fit_summary(models)
+    motoring = np.array([line.outputs["tq_brk"][line.inputs[:, 0] == 0.0].max() for line in lines])
+    full_load = _full_load(models, lines, settings, settings.seed)
+    tq_lo = float(np.floor(motoring.min()))
+    tq_hi = float(np.ceil(full_load.max()))
+    torques = np.linspace(tq_lo, tq_hi, nt)
+
+    below = torques[None, :] < motoring[:, None]
+    above = torques[None, :] > full_load[:, None] - FULL_LOAD_MARGIN_NM
+    feasible = ~(below | above)
+    reason = np.where(below, "below motoring", np.where(above, "above smoke-limited full load", ""))
+    limited = torques[None, :] <= settings.full_load_fraction * full_load[:, None]
+    weights = residence_weights(speeds, torques, traj.n_eng, traj.tq_dem)
+
+    biases = {k: np.zeros((ns, nt)) for k in RESPONSE_MODELS}
+    x0 = initial_guess(models, torques, settings)
+    rounds = []
+    for rnd in range(ROUNDS):
+        sol = optimise_grid(models, torques, feasible, biases, weights, settings, x0, limited)
+        smoke = feasible & (sol.smoke_slack > SLACK_TOL)
+        if smoke.any():  # torque not reachable above the smoke limit: out of the envelope
+            feasible &= ~smoke
+            reason = np.where(smoke, "above smoke-limited full load", reason)
+            sol = optimise_grid(models, torques, feasible, biases, weights, settings, x0, limited)
+        slopes = np.full((ns, nt), 6.0)
+        for i, lm in enumerate(models):
+            ok = feasible[i]
+            if ok.any():
+                dx = sol.x[i, ok].copy()
+                dx[:, 0] += 0.2
+                slopes[i, ok] = np.maximum((lm.models["tq_brk"](dx) - lm.models["tq_brk"](sol.x[i, ok])) / 0.2, 1.0)
+        xc, meas, reached = verify_cells(fmu, speeds, torques, sol.x, slopes, b.m_inj[1],
+                                         settings.torque_tolerance_nm, settings.doe)
+        missed = feasible & ~reached
+        if missed.any():  # the fuel limit or zero fuel stopped the secant short of the torque
+            fuel_limited = missed & (xc[..., 0] >= b.m_inj[1] - 1e-9)
+            reason = np.where(fuel_limited, "above full load (fuel limit)",
+                              np.where(missed, "torque not reached on the engine", reason))
+            feasible &= ~missed
+        model_now = predict_grid(models, xc, {k: np.zeros((ns, nt)) for k in RESPONSE_MODELS})
+        for k, (out, _) in RESPONSE_MODELS.items():
+            biases[k] = np.where(feasible, transform(k, meas[out]) - model_now[k], 0.0)
+        x0 = np.where(feasible[..., None], xc, x0)
+        rounds.append({"round": rnd + 1, "ipopt_status": sol.status, "ipopt_iterations": sol.iterations,
+                       "max_abs_torque_bias_nm": round(float(np.abs(biases["tq_brk"][feasible]).max()), 3),
+                       "max_abs_log_nox_bias": round(float(np.abs(biases["log_nox"][feasible]).max()), 4)})
+        say(f"round {rnd + 1}: IPOPT {sol.status} ({sol.iterations} it), {int(feasible.sum())} cells verified")
+
+    _limit_errors(sol, feasible & limited, settings, speeds, torques, settings.cycle)
+    x_final = np.where(feasible[..., None], xc, np.nan)
+    values = {a: fill_infeasible(x_final[..., k], feasible) for k, a in enumerate(ACTUATORS)}
+    values["m_inj"] = np.where(reason == "below motoring", 0.0, values["m_inj"])  # fuel cut
+    filled = [[int(i), int(j)] for i, j in zip(*np.nonzero(~feasible))]
+
+    verified = _verification(meas, feasible, weights, torques, xc, settings)
+    tag = VARIANT_TAGS[settings.variant]
+    report = {
+        "engine": str(engine), "variant": settings.variant, "grid": [ns, nt], "cycle": settings.cycle,
+        "speed_axis_rpm": [round(float(v), 3) for v in speeds],
+        "torque_axis_nm": [round(float(v), 3) for v in torques],
+        "limits": _limits(settings),
+        "doe": {"points": int(sum(len(line.inputs) for line in lines)), "per_speed_line": settings.doe.points_per_speed,
+                "seed": settings.seed, "seconds": round(t_doe, 3),
+                "max_abs_settle_drift_nm": round(float(max(np.abs(line.drift).max() for line in lines)), 4)},
+        "model_fit": fit,
+        "envelope": {"motoring_torque_nm": [round(float(v), 3) for v in motoring],
+                     "full_load_torque_nm": [round(float(v), 3) for v in full_load]},
+        "filled_cells": {"count": len(filled), "cells": filled,
+                         "reasons": {f"{i},{j}": str(reason[i, j]) for i, j in filled},
+                         "fill": "nearest feasible cell along the torque axis (fuel cut below motoring)"},
+        "rounds": rounds, "verification": verified,
+    }
+    maps = make_maps(values, speeds, torques, settings, tag, report)
+    return StaticResult(maps, f"static_{tag}", report)
+
+
+def _limits(settings: StaticSettings) -> dict:
+    out = {"lambda_min": settings.lambda_min, "full_load_fraction": settings.full_load_fraction, "nox_limit_ppm": settings.nox_limit,
+           "pm_limit_gph": settings.pm_limit, "applied": settings.variant}
+    if settings.variant == "cycle-weighted":
+        out["outside_cycle_nox_limit_ppm"] = settings.outside_nox_limit_ppm
+    return out
+
+
+def _verification(meas, feasible, weights, torques, xc, settings) -> dict:
+    """Figures of the last verification on the settled engine (feasible cells)."""
+    err = np.abs(meas["tq_brk"] - torques[None, :])[feasible]
+    w = np.where(feasible, weights, 0.0)
+    out = {"cells": int(feasible.sum()),
+           "max_abs_torque_error_nm": round(float(err.max()), 4),
+           "max_nox_ppm": round(float(np.nanmax(meas["nox_true"][feasible])), 3),
+           "max_pm_gph": round(float(np.nanmax(meas["pm"][feasible])), 4),
+           "min_lambda": round(float(np.nanmin(meas["lambda_o"][feasible])), 4),
+           "cycle_weighted_nox_ppm": round(float(np.nansum(w * np.nan_to_num(meas["nox_true"]))), 3),
+           "cycle_weighted_pm_gph": round(float(np.nansum(w * np.nan_to_num(meas["pm"]))), 4),
+           "cycle_weighted_fuel_mg": round(float(np.nansum(w * np.nan_to_num(xc[..., 0]))), 4),
+           "cycle_weight_on_verified_cells": round(float(w.sum()), 4)}
+    return out
+
+
+def make_maps(values: dict, speeds, torques, settings: StaticSettings, tag: str, report: dict) -> dict:
+    """The four LookupMaps over (n_eng, tq_dem) with even axes and the calibration bounds as ranges."""
+    b = settings.bounds.as_dict()
+    n_port = Port.make("n_eng", float(speeds[0]), float(speeds[-1]))
+    t_port = Port.make("tq_dem", float(torques[0]), float(torques[-1]))
+    axes = (Axis.evenly(float(speeds[0]), float(speeds[-1]), len(speeds)),
+            Axis.evenly(float(torques[0]), float(torques[-1]), len(torques)))
+    prov = {"source": "dyncal static", **{k: report[k] for k in ("engine", "variant", "grid", "cycle", "limits")},
+            "filled_cells": report["filled_cells"], "doe_seed": settings.seed}
+    maps = {}
+    for a in ACTUATORS:
+        lo, hi = b[a]
+        vals = np.clip(np.round(values[a], 4), lo, hi)
+        maps[a] = LookupMap(f"{a}_map_{tag}", (n_port, t_port), Port.make(a, lo, hi), axes, vals,
+                            provenance=prov)
+    return maps
