@@ -230,8 +230,10 @@ def test_cppcheck_report_is_kept(full_run):
     if not build.cppcheck_available():
         pytest.skip("cppcheck not installed")
     out, res = full_run
-    assert (out / "report/cppcheck.txt").exists()
-    assert res["cppcheck"]["errors"] == 0
+    assert set(res["cppcheck"]) == {"dynamic", "maps"}
+    for group, r in res["cppcheck"].items():
+        assert (out / "report" / r["report"]).exists()
+        assert r["errors"] == 0 and r["warnings"] == 0, (group, r)
 
 
 def test_same_inputs_give_same_bytes(demo_inputs, tmp_path):

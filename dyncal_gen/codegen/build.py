@@ -130,21 +130,27 @@ def cppcheck_available() -> bool:
     return shutil.which("cppcheck") is not None
 
 
-def run_cppcheck(src_dir: Path, report: Path) -> dict:
-    """cppcheck with the MISRA addon (if the addon is present); the full output goes to ``report``."""
+def run_cppcheck(sources: list[Path], include: Path, report: Path) -> dict:
+    """cppcheck (with the MISRA C 2012 addon when it loads) on ``sources``; full output kept in ``report``."""
     base = ["cppcheck", "--std=c99", "--enable=warning,style,portability", "--inline-suppr",
-            "--error-exitcode=0", f"-I{src_dir}", "--template={file}:{line}: {severity}: {id}: {message}"]
-    misra = subprocess.run(base + ["--addon=misra", "--quiet", str(src_dir)], capture_output=True, text=True)
-    used_misra = "misra" in (misra.stdout + misra.stderr).lower() or misra.returncode == 0
-    text = misra.stdout + misra.stderr
-    if misra.returncode != 0 or "Failed to load" in text or "Did not find addon" in text:
-        plain = subprocess.run(base + ["--quiet", str(src_dir)], capture_output=True, text=True)
-        text = plain.stdout + plain.stderr
-        used_misra = False
-    report.parent.mkdir(parents=True, exist_ok=True)
+            "--error-exitcode=0", f"-I{include}", "--quiet",
+            "--template={file}:{line}: {severity}: {id}: {message}"]
+    files = [str(s) for s in sources]
+    run = subprocess.run(base + ["--addon=misra", *files], capture_output=True, text=True)
+    text = run.stdout + run.stderr
+    used_misra = run.returncode == 0 and "Failed to load" not in text and "Did not find addon" not in text
+    if not used_misra:
+        run = subprocess.run(base + files, capture_output=True, text=True)
+        text = run.stdout + run.stderr
     write_text_atomic(report, text)
-    lines = [ln for ln in text.splitlines() if re.search(r": (error|warning|style|portability|information): ", ln)]
-    misra_lines = [ln for ln in lines if "misra" in ln]
+    lines = [ln for ln in text.splitlines()
+             if re.search(r": (error|warning|style|portability|performance|information): ", ln)]
+    rules: dict[str, int] = {}
+    for ln in lines:
+        m = re.search(r"misra-c2012-[\d.]+", ln)
+        if m:
+            rules[m.group(0)] = rules.get(m.group(0), 0) + 1
     return {"report": report.name, "misra_addon": used_misra, "findings": len(lines),
-            "misra_findings": len(misra_lines),
-            "errors": sum(1 for ln in lines if ": error: " in ln)}
+            "misra_findings": sum(rules.values()), "misra_rules": dict(sorted(rules.items())),
+            "errors": sum(1 for ln in lines if ": error: " in ln),
+            "warnings": sum(1 for ln in lines if ": warning: " in ln)}

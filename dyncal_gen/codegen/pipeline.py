@@ -284,8 +284,18 @@ def _build_and_verify(st, out: Path, designs: dict, set_designs: dict, sets: lis
     else:
         res["arm_cortex_m4"] = None
     if st.cppcheck and build.cppcheck_available():
-        res["cppcheck"] = build.run_cppcheck(cdir, out / "report/cppcheck.txt")
-        files["report/cppcheck.txt"] = (b"", [])
+        # one run per ECU image: two sets define the same dyncal_ecu_* functions by design
+        groups = {n: ["dyncal_fixpt.c", *[f"dyncal_{d.name}.c" for d in ds.values()], f"dyncal_ecu_{n}.c"]
+                  for n, ds in set_designs.items()}
+        in_sets = {d.name for ds in set_designs.values() for d in ds.values()}
+        loose = [f"dyncal_{n}.c" for n in designs if n not in in_sets]
+        if loose:
+            groups["elements"] = ["dyncal_fixpt.c", *loose]
+        res["cppcheck"] = {}
+        for g, srcs in groups.items():
+            rel = f"report/cppcheck_{g}.txt"
+            res["cppcheck"][g] = build.run_cppcheck([cdir / f for f in srcs], cdir, out / rel)
+            files[rel] = (b"", [])
     else:
         res["cppcheck"] = None
     return res

@@ -128,8 +128,8 @@ def design(ctrl) -> Design:
     for sig, d in depth.items():
         if d:
             what = "clipped output" if sig == out.signal else "normalised input"
-            fields.append(StateField("int32_t", f"{sig}_hist", d,
-                                     f"{sig}(t-1) .. {sig}(t-{d}), {what}, Q{f_r}"))
+            lags = f"{sig}(t-1)" if d == 1 else f"{sig}(t-1) .. {sig}(t-{d})"
+            fields.append(StateField("int32_t", f"{sig}_hist", d, f"{lags}, {what}, Q{f_r}"))
     conv_list = [convs[p.signal] for p in ctrl.inputs]
 
     def factory():

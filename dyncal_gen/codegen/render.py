@@ -61,7 +61,14 @@ def port_docs(signal: str, direction: str, lo: float | None = None, hi: float | 
     return {"signal": signal, "direction": direction, "unit": sig.unit,
             "scale_text": scale_text(io.frac), "offset_text": f"{io.offset:g}",
             "raw_lo": rlo, "raw_hi": rhi,
-            "description": f"{sig.description} [{sig.unit}], raw = (phys - {io.offset:g}) * 2^{io.frac}"}
+            "description": f"{sig.description} [{sig.unit}], raw = {_raw_formula(io.offset, io.frac)}"}
+
+
+def _raw_formula(offset: float, frac: int) -> str:
+    if offset == 0:
+        return f"phys * 2^{frac}"
+    sign = "-" if offset > 0 else "+"
+    return f"(phys {sign} {abs(offset):g}) * 2^{frac}"
 
 
 _TITLES = {"polynomial": "recurrent polynomial (Volterra) feedforward controller",
