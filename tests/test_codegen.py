@@ -57,6 +57,8 @@ def test_c_equals_bit_exact_model_on_100000_vectors_per_element(full_run):
     for name, o in res["outputs"].items():
         assert o["bit_exact"], name
         assert o["vectors"] >= 100_000
+        # simulation check: every watched intermediate stayed inside its analysed range
+        assert o["observed_inside_analysed"], (name, o["observed_ranges"])
     for name, w in res["ecu_wrappers"].items():
         assert w["bit_exact"], name
 
@@ -271,6 +273,7 @@ def test_generalised_polynomial_hw_and_pi_are_bit_exact(tmp_path):
     for name, o in res["outputs"].items():
         assert o["bit_exact"], name
         assert o["max_error_percent_of_range"] <= 0.5, (name, o)
+        assert o["observed_inside_analysed"], (name, o["observed_ranges"])
 
 
 def test_cli_prints_the_contract_fields(cli, demo_inputs, tmp_path):

@@ -211,6 +211,7 @@ class HammersteinWienerModel:
         """Linear blocks at rest."""
         self.vh = None
         self.zh = None
+        self.observer = im.Observer()
 
     def step(self, raw: dict) -> np.ndarray:
         """Raw inputs -> raw output, exactly as the C computes it."""
@@ -233,6 +234,7 @@ class HammersteinWienerModel:
                 terms = im.mul32(sigmoid_q30(s), aq, c["sh_a"])
                 for t in terms:
                     v = im.add32(v, t)
+            self.observer.see(f"v{i}", v)
             hist = [v] + self.vh[i]          # hist[d] = v(t - d)
             z = np.zeros(shape, np.int64)
             for j, t in enumerate(c["taps"]):
@@ -241,8 +243,10 @@ class HammersteinWienerModel:
                 z = im.sub32(z, im.mul32(self.zh[i][j], fc, c["sh_f"]))
             self.vh[i] = hist[:c["hist"]]
             self.zh[i] = ([z] + self.zh[i])[:c["nf"]]
+            self.observer.see(f"z{i}", z)
             total = im.add32(total, z)
         bx, by, bs = ctx["pwl_x"], ctx["pwl_y"], ctx["pwl_s"]
+        self.observer.see("x", total)
         xq = im.clip32(total, bx[0], bx[-1])
         k = np.zeros(shape, np.int64)
         for j in range(1, len(bx) - 1):

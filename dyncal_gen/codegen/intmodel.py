@@ -84,6 +84,21 @@ def to_raw(v, m: int, c: int, sh: int, lo: int, hi: int) -> np.ndarray:
     return _clamp(rshr64(i64(v) * np.int64(m) + np.int64(c), sh), lo, hi)
 
 
+class Observer:
+    """Running min/max of named intermediates (raw integers), for the simulation check."""
+
+    def __init__(self):
+        self.ranges: dict[str, tuple[int, int]] = {}
+
+    def see(self, name: str, q) -> None:
+        """Record the values ``q`` took."""
+        lo, hi = int(np.min(q)), int(np.max(q))
+        if name in self.ranges:
+            plo, phi = self.ranges[name]
+            lo, hi = min(lo, plo), max(hi, phi)
+        self.ranges[name] = (lo, hi)
+
+
 def raw_from_num(num, sh: int, lo: int, hi: int) -> np.ndarray:
     """Interpolation numerator scaled by ``2**sh`` -> raw, rounded and clipped."""
     return _clamp(rshr64(num, sh), lo, hi)

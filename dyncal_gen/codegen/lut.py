@@ -95,7 +95,8 @@ class LookupModel:
         self.axes, self.vals, self.lo, self.hi = axes, raw_vals, out_lo, out_hi
 
     def init(self) -> None:
-        """Nothing to reset."""
+        """Nothing to reset (the interpolation is convex: nothing to observe)."""
+        self.observer = im.Observer()
 
     def step(self, raw: dict) -> np.ndarray:
         """Raw inputs -> raw output, exactly as the C computes it."""

@@ -75,6 +75,7 @@ class PIModel:
     def init(self) -> None:
         """Integrator back to its start value."""
         self.i = None
+        self.observer = im.Observer()
 
     def step(self, raw: dict) -> np.ndarray:
         """Raw inputs -> raw output, exactly as the C computes it."""
@@ -82,6 +83,7 @@ class PIModel:
         e = im.sub32(c["sp"].model(raw[c["sp"].signal]), c["meas"].model(raw[c["meas"].signal]))
         if self.i is None:
             self.i = np.full(e.shape, c["i0"], np.int64)
+        self.observer.see("e", e)
         p = im.mul32(e, c["kp"], c["sh_p"])
         di = im.mul32(e, c["ki"], c["sh_i"])
         cand = im.add32(self.i, di)
@@ -89,5 +91,7 @@ class PIModel:
         up = np.minimum(cand, np.maximum(self.i, im.sub32(c["u_hi"], p)))
         i_new = np.where(di < 0, down, np.where(di > 0, up, cand))
         self.i = im.clip32(i_new, c["u_lo"], c["u_hi"])
-        u = im.clip32(im.add32(p, self.i), c["u_lo"], c["u_hi"])
+        u_sum = im.add32(p, self.i)
+        self.observer.see("u", u_sum)
+        u = im.clip32(u_sum, c["u_lo"], c["u_hi"])
         return self.oc.model(u)

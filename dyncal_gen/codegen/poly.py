@@ -149,6 +149,7 @@ class PolynomialModel:
     def init(self) -> None:
         """Back to the un-primed state."""
         self.hist = None
+        self.observer = im.Observer()
 
     def step(self, raw: dict) -> np.ndarray:
         """Raw inputs (uint16 values) -> raw output, exactly as the C computes it."""
@@ -174,6 +175,7 @@ class PolynomialModel:
             for fac in t["factors"][1:]:
                 m = im.mul32(m, vals[fac], f_r)
             acc = im.add32(acc, im.mul32(m, t["k"], t["shift"]))
+        self.observer.see("acc", acc)
         y = im.clip32(acc, ctx["y_lo"], ctx["y_hi"])
         for sig, d in ctx["depth"].items():
             if not d:

@@ -42,14 +42,26 @@ def random_inputs(design, steps: int, lanes: int, rng: np.random.Generator) -> n
     return np.stack(cols, axis=-1).astype(np.uint16)
 
 
-def run_model(design, raw_in: np.ndarray) -> np.ndarray:
-    """Bit-exact model over (steps, lanes, n_inputs) raw inputs."""
+def run_model(design, raw_in: np.ndarray, observed: dict | None = None) -> np.ndarray:
+    """Bit-exact model over (steps, lanes, n_inputs) raw inputs.
+
+    If ``observed`` is given it receives, per intermediate the model watches, the
+    range seen (real units) next to the range the analysis predicted.
+    """
     m = design.model()
     m.init()
     sigs = [c.signal for c in design.inputs]
     out = np.empty(raw_in.shape[:2], dtype=np.int64)
     for k in range(raw_in.shape[0]):
         out[k] = m.step({s: raw_in[k, :, i].astype(np.int64) for i, s in enumerate(sigs)})
+    if observed is not None:
+        rows = {r["name"]: r for r in design.report["intermediates"]}
+        for name, (lo, hi) in m.observer.ranges.items():
+            row = rows[name]
+            lsb = 2.0 ** -row["frac_bits"]
+            seen = [lo * lsb, hi * lsb]
+            observed[name] = {"seen": seen, "analysed": row["range"],
+                              "inside": bool(seen[0] >= row["range"][0] - lsb and seen[1] <= row["range"][1] + lsb)}
     return out
 
 
@@ -69,7 +81,8 @@ def run_float(design, raw_in: np.ndarray) -> np.ndarray:
 def compare_element(design, lib, raw_in: np.ndarray) -> dict:
     """C vs model (LSB difference) and fixed vs float (physical error) on ``raw_in``."""
     c_out = lib.run(design.name, raw_in).astype(np.int64)
-    m_out = run_model(design, raw_in)
+    observed: dict = {}
+    m_out = run_model(design, raw_in, observed)
     f_out = run_float(design, raw_in)
     out = design.element.output
     io = io_scaling(out.signal)
@@ -78,7 +91,8 @@ def compare_element(design, lib, raw_in: np.ndarray) -> dict:
     return {"vectors": int(c_out.size), "max_lsb_diff": int(np.max(np.abs(c_out - m_out))),
             "bit_exact": bool(np.array_equal(c_out, m_out)), "output": out.signal,
             "max_abs_error": float(np.max(err)), "max_error_percent_of_range": float(100 * np.max(err) / span),
-            "rms_error": float(np.sqrt(np.mean(err**2)))}
+            "rms_error": float(np.sqrt(np.mean(err**2))), "observed_ranges": observed,
+            "observed_inside_analysed": all(o["inside"] for o in observed.values())}
 
 
 def read_trajectory(path: Path) -> dict:
