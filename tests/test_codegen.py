@@ -240,8 +240,10 @@ def test_cppcheck_report_is_kept(full_run):
 
 def test_same_inputs_give_same_bytes(demo_inputs, tmp_path):
     ctl, maps, _, _ = demo_inputs
-    a = generate(CodegenSettings(out=tmp_path / "a", controllers=ctl, maps=maps))
-    b = generate(CodegenSettings(out=tmp_path / "b", controllers=ctl, maps=maps))
+    kw = dict(controllers=ctl, maps=maps, verify=True, vectors=200, arm=False, cppcheck=False)
+    a = generate(CodegenSettings(out=tmp_path / "a", **kw))
+    b = generate(CodegenSettings(out=tmp_path / "b", **kw))
+    assert "lib/libdyncal_ecu_dynamic.so" in a["files"]      # binaries too: no paths or dates inside
     assert a["files"] == b["files"]
     for rel in a["files"]:
         assert (tmp_path / "a" / rel).read_bytes() == (tmp_path / "b" / rel).read_bytes(), rel
@@ -336,6 +338,24 @@ def test_bad_trajectory_is_a_user_error(demo_inputs, tmp_path):
     with pytest.raises(UserInputError, match="no column named after a signal"):
         generate(CodegenSettings(out=tmp_path / "o2", controllers=ctl, verify=True, vectors=100,
                                  trajectory=bad, arm=False, cppcheck=False))
+
+
+def test_ecu_library_loader_matches_float_reference_in_physical_units(full_run):
+    from dyncal_gen.codegen.ecu_lib import EcuLibrary
+    out, res = full_run
+    ecu = EcuLibrary(out / res["libraries"]["dynamic"])
+    assert ecu.set_name == "dynamic" and ecu.inputs == ("n_eng", "tq_dem")
+    assert ecu.outputs == ("m_inj", "soi", "egr_pos", "vgt_pos")
+    ref = ex.demo_dynamic_set().reference()
+    ref.init()
+    t = ex.demo_trajectory(300, seed=5)
+    for n, tq in zip(t["n_eng"], t["tq_dem"]):
+        from dyncal_gen.codegen.fixpt import io_scaling
+        # feed the float reference the same (raw-rounded) demand the ECU sees
+        q = {s: io_scaling(s).phys_of(io_scaling(s).raw_of(v)) for s, v in (("n_eng", n), ("tq_dem", tq))}
+        got, want = ecu.step(q), ref.step(q)
+        for a in ecu.outputs:
+            assert abs(got[a] - float(want[a])) <= 0.02, (a, got[a], float(want[a]))
 
 
 def test_tools_are_reported_absent_cleanly(monkeypatch):

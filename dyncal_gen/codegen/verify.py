@@ -13,7 +13,6 @@
 
 from __future__ import annotations
 
-import ctypes
 import re
 from pathlib import Path
 
@@ -131,33 +130,22 @@ def check_ecu_library(path: Path, designs: dict, input_signals, raw_rows: np.nda
     element code :func:`compare_element` has proven equal to the bit-exact models,
     so equality here proves the wrapper's wiring and state handling.
     """
-    lib = ctypes.CDLL(str(path))
-
-    class In(ctypes.Structure):
-        _fields_ = [(s, ctypes.c_uint16) for s in input_signals]
-
-    class Out(ctypes.Structure):
-        _fields_ = [(a, ctypes.c_uint16) for a in designs]
-
-    lib.dyncal_ecu_state_size.restype = ctypes.c_uint32
-    state = ctypes.create_string_buffer(int(lib.dyncal_ecu_state_size()))
-    lib.dyncal_ecu_init.argtypes = [ctypes.c_void_p]
-    lib.dyncal_ecu_step.argtypes = [ctypes.c_void_p, ctypes.POINTER(In), ctypes.POINTER(Out)]
-    lib.dyncal_ecu_init(state)
+    from .ecu_lib import EcuLibrary
+    ecu = EcuLibrary(path)
+    if ecu.inputs != tuple(input_signals) or set(ecu.outputs) != set(designs):
+        return {"steps": 0, "max_lsb_diff": -1, "bit_exact": False,
+                "problem": f"library signals {ecu.inputs} -> {ecu.outputs} differ from the set"}
     got = np.zeros((len(raw_rows), len(designs)), dtype=np.int64)
-    x, y = In(), Out()
     for k, row in enumerate(raw_rows):
-        for s, v in zip(input_signals, row):
-            setattr(x, s, int(v))
-        lib.dyncal_ecu_step(state, ctypes.byref(x), ctypes.byref(y))
-        got[k] = [getattr(y, a) for a in designs]
+        y = ecu.step_raw(dict(zip(input_signals, row)))
+        got[k] = [y[a] for a in designs]
     worst = 0
     for j, d in enumerate(designs.values()):
         cols = [list(input_signals).index(c.signal) for c in d.inputs]
         want = elements.run(d.name, raw_rows[:, None, cols]).astype(np.int64)[:, 0]
         worst = max(worst, int(np.max(np.abs(got[:, j] - want))))
     return {"steps": int(len(raw_rows)), "max_lsb_diff": worst, "bit_exact": worst == 0,
-            "state_bytes": int(lib.dyncal_ecu_state_size())}
+            "state_bytes": len(ecu.state)}
 
 
 _FORBIDDEN = {"floating-point type": re.compile(r"\b(float|double)\b"),
