@@ -201,6 +201,18 @@ def test_a2l_parses_and_its_scalings_agree_with_c_and_maps(full_run):
     assert {"n_eng", "tq_dem", "m_inj_cmd", "vgt_pos_cmd"} <= measurements
     axes = {p.name for p in session.query(model.AxisPts).all()}
     assert "dyncal_soi_map_bp_n_eng" in axes
+    # controller constants: stored integer * COMPU factor = the coefficient of the JSON file
+    dyn = pya2l.import_a2l(str(out / "a2l/dyncal_ecu_dynamic.a2l"), in_memory=True, progress_bar=False,
+                           loglevel="ERROR")
+    dcompu = {c.name: c.coeffs_linear.a for c in dyn.query(model.CompuMethod).all()}
+    dchars = {c.name: c for c in dyn.query(model.Characteristic).all()}
+    csrc = (out / "c/dyncal_m_inj_volterra.c").read_text()
+    for k, term in enumerate(ex.demo_volterra("m_inj").terms):
+        sym = f"dyncal_m_inj_volterra_k{k}"
+        stored = int(re.search(rf"const int32_t {sym} = (-?\d+);", csrc).group(1))
+        factor = dcompu[dchars[sym].conversion]
+        assert abs(stored * factor - term.coefficient) <= factor, sym
+    assert dchars["dyncal_vgt_pos_hw_w0"].type == "VAL_BLK"
 
 
 def test_manifest_lists_every_file_with_its_hash(full_run):
