@@ -7,6 +7,9 @@ import pytest
 
 from dyncal_gen.cli import main
 from dyncal_gen.identify.synthetic import escaping_map, nonlinear_plant, polynomial_system
+from dyncal_gen.identify.threads import limit_threads
+
+limit_threads(1)
 
 
 def write_csv(path, columns: dict):

@@ -6,6 +6,9 @@ import pytest
 
 from dyncal_gen.identify import HammersteinWiener, HwSettings, evaluate, model_from_dict
 from dyncal_gen.identify.synthetic import HW_TRUE_POLES, hammerstein_wiener_system
+from dyncal_gen.identify.threads import limit_threads
+
+limit_threads(1)
 
 
 @pytest.fixture(scope="module")

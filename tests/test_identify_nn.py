@@ -9,8 +9,9 @@ from dyncal_gen.errors import UserInputError
 from dyncal_gen.identify import (Experiment, NnarxModel, NnarxSettings, SsnnModel, SsnnSettings, evaluate,
                                  fit_mimo, model_from_dict)
 from dyncal_gen.identify.synthetic import nonlinear_plant
+from dyncal_gen.identify.threads import limit_threads
 
-torch.set_num_threads(1)
+limit_threads(1)
 
 
 @pytest.fixture(scope="module")

@@ -6,6 +6,9 @@ import pytest
 
 from dyncal_gen.identify import PolynomialNarx, PolynomialSettings, evaluate, make_model, model_from_dict
 from dyncal_gen.identify.synthetic import POLYNOMIAL_TRUE_TERMS, polynomial_system
+from dyncal_gen.identify.threads import limit_threads
+
+limit_threads(1)
 
 
 def test_frols_recovers_the_true_terms_and_coefficients():

@@ -8,6 +8,9 @@ from dyncal_gen.identify.synthetic import nonlinear_plant
 
 SMALL = dict(input_delays=(1, 3), output_delays=(1, 2), layers=(1, 2), neurons_single=(1, 4),
              neurons_first=(1, 4), neurons_second=(1, 3), epochs=(1, 8), fixed={"warm_start_epochs": 5})
+from dyncal_gen.identify.threads import limit_threads
+
+limit_threads(1)
 
 
 @pytest.fixture(scope="module")

@@ -19,6 +19,7 @@ import time
 from ..errors import UserInputError
 from ..identify import base, data as iddata, registry, search as idsearch
 from ..identify.plots import plot_measured_vs_simulated
+from ..identify.threads import limit_threads
 
 # CLI option -> setting name per model kind (None: the option does not apply).
 OPTION_SETTINGS = {
@@ -168,9 +169,8 @@ def _check_validation(val, max_lag: int):
 
 def run(args) -> int:
     if args.model in ("narx", "ssnn", "auto") and not args.evaluate:
-        import torch
-
-        torch.set_num_threads(1)  # small networks: threads only cost; also keeps results reproducible
+        import torch  # noqa: F401  (loaded now so that its thread count is limited too)
+    limit_threads(1)  # small matrices on shared cores: extra threads only cost, and results stay reproducible
     if args.evaluate:
         return _evaluate(args)
     if not args.inputs or not args.output:

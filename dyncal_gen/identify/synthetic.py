@@ -121,3 +121,36 @@ def escaping_map(n: int, seed: int = 0) -> Experiment:
     for t in range(1, n):
         y[t] = min(max(4.0 * y[t - 1] * (1.0 - y[t - 1]) + 0.01 * u[t - 1, 0], 0.0), 1.0)
     return Experiment(u, y + 0.02 * rng.standard_normal(n), ("u",), "y", f"escaping_map(seed={seed})")
+
+
+def engine_like(n: int, seed: int = 0, noise: float = 0.01) -> dict:
+    """Five-input, three-output plant shaped like the thesis's study 1 (not a physical engine).
+
+    Inputs ``fuel, soi, egr, vgt, speed`` (APRBS in [-1, 1]); outputs
+    ``torque`` (fast lag of an efficiency-weighted fuel), ``nox`` (exponential
+    in a slow boost state, the EGR fraction and the injection timing) and
+    ``pm`` (rising sharply at low air-fuel ratio). ``noise`` is relative to
+    each output's standard deviation. Returns ``{output name: Experiment}``.
+    """
+    rng = np.random.default_rng(seed)
+    u = aprbs(n, 5, rng, 5, 40)
+    fuel, soi, egr, vgt, speed = (0.5 * (u[:, j] + 1.0) for j in range(5))
+    tq, boost, xegr = np.empty(n), np.empty(n), np.empty(n)
+    b_in = 0.4 + 0.5 * fuel * (1.2 - vgt) * (0.5 + speed)
+    tq[0], boost[0], xegr[0] = fuel[0], b_in[0], egr[0] / (1.0 + b_in[0])
+    for t in range(n - 1):
+        eff = 1.0 - 0.4 * (soi[t] - 0.6) ** 2 - 0.2 * xegr[t]
+        tq[t + 1] = 0.6 * tq[t] + 0.4 * (fuel[t] * eff * (0.8 + 0.4 * boost[t]) - 0.1 * speed[t])
+        boost[t + 1] = 0.93 * boost[t] + 0.07 * b_in[t]
+        xegr[t + 1] = 0.8 * xegr[t] + 0.2 * egr[t] / (1.0 + boost[t])
+    lam = (0.6 + boost) / (0.2 + fuel)
+    out = {"torque": 200.0 * tq,
+           "nox": 80.0 * np.exp(1.5 * fuel - 2.5 * xegr + 1.2 * (1.0 - soi)) * (0.6 + 0.4 * boost),
+           "pm": 0.3 + 4.0 / (1.0 + np.exp(4.0 * (lam - 1.6)))}
+    names = ("fuel", "soi", "egr", "vgt", "speed")
+    exps = {}
+    for k, y in out.items():
+        y = np.r_[y[0], y[:-1]]  # measured one sample later: no direct feed-through
+        exps[k] = Experiment(u, y + noise * float(np.std(y)) * rng.standard_normal(n), names, k,
+                             f"engine_like(seed={seed})")
+    return exps
