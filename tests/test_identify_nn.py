@@ -162,3 +162,43 @@ def test_training_ranges_refuse_inputs_outside(narx):
 def test_wrong_input_width_is_refused(narx):
     with pytest.raises(UserInputError, match="2 \\(fuel, speed\\)"):
         narx.simulate(np.zeros((10, 3)))
+
+
+def test_casadi_rebuilds_narx_and_ssnn_from_the_exposed_weights(narx, ssnn, plant):
+    # What the optimiser will do: symbolic one-step functions from network() / state_space(),
+    # stepped in free run, must match the model's own simulation to 1e-9 relative.
+    ca = pytest.importorskip("casadi")
+    e = plant[1].slice(0, 150)
+    net = narx.network()
+    r = ca.SX.sym("r", len(net["regressors"]))
+    h = r
+    for L in net["layers"][:-1]:
+        h = ca.tanh(ca.DM(L["W"]) @ h + ca.DM(L["b"]))
+    out = ca.DM(net["layers"][-1]["W"]) @ h + ca.DM(net["layers"][-1]["b"])
+    f = ca.Function("narx", [r], [out])
+    un, ys = net["u_scaling"].apply(e.u), net["y_scaling"]
+    y = list(ys.apply(e.y[:2]))
+    for t in range(2, e.n_samples):
+        y.append(float(f([un[t - 1, 0], un[t - 2, 0], un[t - 1, 1], un[t - 2, 1], y[t - 1], y[t - 2]])))
+    ref = narx.simulate(e.u, e.y)
+    assert np.max(np.abs(ys.invert(np.array(y)) - ref) / np.maximum(np.abs(ref), 1.0)) < 1e-9
+
+    ss = ssnn.state_space()
+    acts = {"tansig": ca.tanh, "purelin": lambda a: a, "logsig": lambda a: 1 / (1 + ca.exp(-a))}
+    x = ca.SX.sym("x", ss["n_states"])
+    u = ca.SX.sym("u", len(ss["inputs"]))
+    z = ca.vertcat(x[0], u)
+    g = []
+    for W, C in zip(ss["W"], ss["C"]):
+        a = ca.DM(W) @ z
+        g.append(sum(float(C[k]) * acts[name](a[k]) for k, name in enumerate(ss["activations"])))
+    shifted = ca.vertcat(x[1:], 0)
+    F = ca.Function("f", [x, u], [shifted + ca.vertcat(*g)])
+    un = ss["u_scaling"].apply(e.u)
+    xs = ssnn.initial_state(e.y[0], e.u[0])
+    yc = [ssnn.output(xs)]
+    for t in range(e.n_samples - 1):
+        xs = np.array(F(xs, un[t])).ravel()
+        yc.append(ssnn.output(xs))
+    ref = ssnn.simulate(e.u, e.y[0])
+    assert np.max(np.abs(np.array(yc) - ref) / np.maximum(np.abs(ref), 1.0)) < 1e-9

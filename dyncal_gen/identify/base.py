@@ -125,6 +125,7 @@ class DynamicModel:
         self.input_names, self.output_name = tuple(first.input_names), first.output_name
         if vals:
             check_same_signals([first] + vals)
+            check_long_enough(vals, self.max_lag, 0, what=f"validation of the {self.structure} structure")
         check_long_enough(exps, self.max_lag, self._n_regressors(first.n_inputs),
                           what=f"the {self.structure} structure requested")
         u_all = np.vstack([e.u for e in exps])
