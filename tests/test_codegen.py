@@ -209,7 +209,7 @@ def test_a2l_parses_and_its_scalings_agree_with_c_and_maps(full_run):
     csrc = (out / "c/dyncal_m_inj_volterra.c").read_text()
     for k, term in enumerate(ex.demo_volterra("m_inj").terms):
         sym = f"dyncal_m_inj_volterra_k{k}"
-        stored = int(re.search(rf"const int32_t {sym} = (-?\d+);", csrc).group(1))
+        stored = int(re.search(rf"const int(?:16|32)_t {sym} = (-?\d+);", csrc).group(1))
         factor = dcompu[dchars[sym].conversion]
         assert abs(stored * factor - term.coefficient) <= factor, sym
     assert dchars["dyncal_vgt_pos_hw_w0"].type == "VAL_BLK"

@@ -158,6 +158,21 @@ def const(name: str, value: float, frac: int | None = None, word: int = 32) -> Q
     return Q(name, q, q, frac, abs(q - value), raw=raw, word=word)
 
 
+def choose_word(name: str, value: float, magnitude: float, budget: float, min_frac: int) -> Q:
+    """Store ``value`` as int16 if that is precise enough, else as int32.
+
+    ``magnitude`` bounds what the constant multiplies and ``budget`` is the error
+    its quantisation may add to the product; ``min_frac`` is the smallest binary
+    point the consuming shift allows.
+    """
+    f16 = frac_for(value, value, word=16, headroom_bits=1)
+    if f16 >= min_frac:
+        q16 = const(name, value, frac=f16, word=16)
+        if q16.err * magnitude <= budget:
+            return q16
+    return const(name, value, frac=max(frac_for(value, value), min_frac))
+
+
 def mul(name: str, a: Q, b: Q, frac: int) -> Q:
     """``a * b`` rounded to ``frac`` bits (C: ``dc_mul32(a, b, a.frac + b.frac - frac)``)."""
     shift = a.frac + b.frac - frac

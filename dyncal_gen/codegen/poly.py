@@ -19,7 +19,7 @@ import numpy as np
 
 from . import intmodel as im
 from .design import Calibration, Design, StateField
-from .fixpt import Q, Report, add, clip, const, frac_for, mul
+from .fixpt import Q, Report, add, choose_word, clip, const, frac_for, io_scaling, mul
 from .ports import input_conversion, output_conversion
 
 
@@ -61,13 +61,15 @@ def design(ctrl) -> Design:
     t_hi = [max(t.coefficient * m.lo, t.coefficient * m.hi) if m else t.coefficient
             for t, m in zip(ctrl.terms, monos)]
     f_a = min(28, frac_for(min(sum(t_lo), ylo), max(sum(t_hi), yhi)))
+    # word length per coefficient: int16 when its rounding costs under 1/16 of an output LSB
+    # shared over all terms, int32 otherwise
+    budget = io_scaling(out.signal).scale / out.scale / (16 * len(ctrl.terms))
     coefs = []
     for k, t in enumerate(ctrl.terms):
         if monos[k] is None:
             coefs.append(const(f"K{k}", t.coefficient, frac=f_a))
         else:
-            fr = max(frac_for(t.coefficient, t.coefficient), f_a - f_r)
-            coefs.append(const(f"K{k}", t.coefficient, frac=min(fr, 40)))
+            coefs.append(choose_word(f"K{k}", t.coefficient, monos[k].maxabs, budget, f_a - f_r))
 
     def step_error(e_y: float):
         _, ms, _ = _analyse(ctrl, convs, f_r, e_y)
@@ -107,7 +109,7 @@ def design(ctrl) -> Design:
         factors = [f"{ctrl.regressors[i].signal}_{ctrl.regressors[i].lag}"
                    for i, p in enumerate(t.powers) for _ in range(p)]
         label = " * ".join(factors) if factors else "1"
-        term_ctx.append({"index": k, "factors": factors, "k": c.raw, "k_frac": c.frac,
+        term_ctx.append({"index": k, "factors": factors, "k": c.raw, "k_frac": c.frac, "word": c.word,
                          "coefficient": t.coefficient, "label": label,
                          "shift": (c.frac + f_r - f_a) if factors else 0})
     ctx = {"f_r": f_r, "f_a": f_a, "terms": term_ctx, "y_lo": y_lo_q, "y_hi": y_hi_q, "y0": y0_q,
@@ -117,7 +119,7 @@ def design(ctrl) -> Design:
            "lipschitz": lipschitz}
     for t in term_ctx:
         t["sym"] = f"dyncal_{ctrl.name}_k{t['index']}"
-    calib = [Calibration(t["sym"], "int32_t", (), t["k"],
+    calib = [Calibration(t["sym"], f"int{t['word']}_t", (), t["k"],
                          f"{t['coefficient']:.6g} * {t['label']} (Q{t['k_frac']})", "VALUE",
                          2.0 ** -t["k_frac"]) for t in term_ctx]
     ctx["multiplies"] = any(len(t["factors"]) >= 2 for t in term_ctx)
