@@ -23,6 +23,7 @@ from __future__ import annotations
 import hashlib
 import json
 import math
+import os
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -231,15 +232,11 @@ def _build_and_verify(st, out: Path, designs: dict, set_designs: dict, sets: lis
     el_srcs = ["dyncal_fixpt.c"] + [f"dyncal_{n}.c" for n in designs]
     # relative file names and cwd = c/: no absolute path ends up in the binaries
     verify_so = out / "verify/libdyncal_verify.so"
-    build._run(["gcc", *build.HOST_FLAGS, "-O2", "-fPIC", "-shared", "-I.", *el_srcs,
-                "../verify/dyncal_verify.c", "-o", "../verify/libdyncal_verify.so"], cwd=cdir)
+    _link(cdir, [*el_srcs, "../verify/dyncal_verify.c"], "verify/libdyncal_verify.so")
     libs = {}
     for name, ds in set_designs.items():
-        (out / "lib").mkdir(exist_ok=True)
         srcs = ["dyncal_fixpt.c"] + [f"dyncal_{d.name}.c" for d in ds.values()] + [f"dyncal_ecu_{name}.c"]
-        build._run(["gcc", *build.HOST_FLAGS, "-O2", "-fPIC", "-shared", "-I.", *srcs,
-                    "-o", f"../lib/libdyncal_ecu_{name}.so"], cwd=cdir)
-        libs[name] = f"lib/libdyncal_ecu_{name}.so"
+        libs[name] = _link(cdir, srcs, f"lib/libdyncal_ecu_{name}.so")
     lib = build.VerifyLibrary(verify_so)
     rng = np.random.default_rng(st.seed)
     # many short independent runs: numpy's per-step overhead is paid per step, not per lane,
@@ -299,6 +296,21 @@ def _build_and_verify(st, out: Path, designs: dict, set_designs: dict, sets: lis
     else:
         res["cppcheck"] = None
     return res
+
+
+def _link(cdir: Path, sources: list[str], rel: str) -> str:
+    """Build shared library ``rel`` (relative to the output folder) from sources in ``cdir``.
+
+    gcc runs inside ``cdir`` on relative names (no absolute path ends up in the binary) and
+    writes a temporary file that is renamed into place, so a killed run leaves no half library.
+    """
+    target = cdir.parent / rel
+    target.parent.mkdir(parents=True, exist_ok=True)
+    tmp = target.with_name(f".{target.name}.tmp")
+    build._run(["gcc", *build.HOST_FLAGS, "-O2", "-fPIC", "-shared", "-I.", *sources,
+                "-o", os.path.relpath(tmp, cdir)], cwd=cdir)
+    os.replace(tmp, target)
+    return rel
 
 
 def _raw_span(signal: str) -> tuple[int, int]:
