@@ -75,8 +75,9 @@ def test_fixed_vs_float_error_within_half_percent_on_the_trajectory(full_run):
 def test_worst_case_bound_covers_the_measured_error(full_run):
     _, res = full_run
     for name, o in res["outputs"].items():
-        bound = res["worst_case_bounds"][name]["max_abs_error"]
-        assert o["max_abs_error"] <= bound * (1 + 1e-9), (name, o["max_abs_error"], bound)
+        b = res["worst_case_bounds"][name]
+        assert b["bound_kind"] == "all_steps", name     # the demo recurrences all contract errors
+        assert o["max_abs_error"] <= b["max_abs_error"] * (1 + 1e-9), (name, o["max_abs_error"], b)
 
 
 def test_range_analysis_proves_no_saturation_for_in_range_inputs(full_run):

@@ -225,10 +225,12 @@ class Report:
         for q in qs:
             self.rows.append(q.report())
 
-    def to_dict(self, output_error_phys: float, output_range: tuple[float, float]) -> dict:
-        """JSON form."""
+    def to_dict(self, output_error_phys: float, output_range: tuple[float, float],
+                bound_kind: str = "all_steps") -> dict:
+        """JSON form; ``bound_kind`` is ``all_steps`` (holds for ever) or ``one_step`` (from an exact state)."""
         span = output_range[1] - output_range[0]
         return {"element": self.element, "intermediates": self.rows, "notes": self.notes,
+                "bound_kind": bound_kind,
                 "worst_case_output_error": output_error_phys,
                 "worst_case_output_error_percent_of_range": 100.0 * output_error_phys / span,
                 "all_saturation_proven_impossible": all(not r["saturation_possible"] for r in self.rows)}

@@ -98,8 +98,11 @@ def design(ctrl) -> Design:
         v = Q.value(f"v{i}", v_lo, v_hi, f_v, v_err, note="sigmoid network output")
         h = _impulse(lb.b, lb.f, lb.nk)
         g = _impulse([1.0], lb.f, 0)
-        z_lo = float(np.sum(np.minimum(h * v.lo, h * v.hi)))
-        z_hi = float(np.sum(np.maximum(h * v.lo, h * v.hi)))
+        # the block starts from rest: past inputs are 0 until the history fills, so the
+        # interval of the inputs it sums is v's interval widened to contain 0
+        v_lo0, v_hi0 = min(v.lo, 0.0), max(v.hi, 0.0)
+        z_lo = float(np.sum(np.minimum(h * v_lo0, h * v_hi0)))
+        z_hi = float(np.sum(np.maximum(h * v_lo0, h * v_hi0)))
         ins.append(dict(port=port, conv=conv, nl=nl, lb=lb, fw=fw, wq=wq, bq=bq, fa=fa, aq=aq,
                         off=off, lin=lin, v=v, h=h, g=g, z=(z_lo, z_hi)))
         rep.add(x, v)

@@ -44,7 +44,7 @@ def design(ctrl) -> Design:
                      f"{di.err:.3g} output units per step) until saturation resets it; the reported "
                      "bound covers the proportional path and one integration step")
     oc = output_conversion(out.signal, out.lo, out.hi, 1.0, 0.0, f_u, u_abs)
-    report = rep.to_dict(p.err + di.err + oc.err, out.range)
+    report = rep.to_dict(p.err + di.err + oc.err, out.range, "one_step")
     lo_q, hi_q = int(round(out.lo * 2**f_u)), int(round(out.hi * 2**f_u))
     ctx = {"f_e": f_e, "f_u": f_u, "sp": c_sp, "meas": c_meas, "sh_p": f_e + kp.frac - f_u,
            "sh_i": f_e + kits.frac - f_u, "u_lo": lo_q, "u_hi": hi_q,

@@ -199,7 +199,7 @@ def generate(st: CodegenSettings) -> dict:
     result = {"files": sorted(files), "elements": sorted(designs), "sets": {s.name: {
         a: e.name for a, e in s.elements.items()} for s in sets}, "skipped_files": skipped,
         "compile_flags": list(build.HOST_FLAGS), "source_scan": scan,
-        "worst_case_bounds": {n: {"output": d.element.output.signal,
+        "worst_case_bounds": {n: {"output": d.element.output.signal, "bound_kind": d.report["bound_kind"],
                                   "max_abs_error": d.report["worst_case_output_error"],
                                   "max_error_percent_of_range":
                                       d.report["worst_case_output_error_percent_of_range"]}

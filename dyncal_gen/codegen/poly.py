@@ -91,14 +91,15 @@ def design(ctrl) -> Design:
     else:
         e_ss = a
         rep.notes.append(f"recurrence does not provably contract errors (|dy/dy_prev| bound "
-                         f"{lipschitz:.3f} >= 1): the bound given is for one step from exact state")
+                         f"{lipschitz:.3f} >= 1): the bound given holds for one step from an exact state "
+                         "only; errors can accumulate over steps (bound_kind = one_step)")
     acc = add("acc", *terms)
     acc.err = e_ss
     y = clip("y", acc, ylo, yhi)
     oc = output_conversion(out.signal, out.lo, out.hi, out.scale, out.center, f_a, max(abs(ylo), abs(yhi)))
     rep.add(acc, y)
     out_err = e_ss * out.scale + oc.err
-    report = rep.to_dict(out_err, out.range)
+    report = rep.to_dict(out_err, out.range, "all_steps" if lipschitz < 1.0 else "one_step")
 
     depth = {p.signal: max([r.lag for r in ctrl.regressors if r.signal == p.signal], default=0)
              for p in (*ctrl.inputs, out)}

@@ -59,8 +59,10 @@ def run_model(design, raw_in: np.ndarray, observed: dict | None = None) -> np.nd
             row = rows[name]
             lsb = 2.0 ** -row["frac_bits"]
             seen = [lo * lsb, hi * lsb]
-            observed[name] = {"seen": seen, "analysed": row["range"],
-                              "inside": bool(seen[0] >= row["range"][0] - lsb and seen[1] <= row["range"][1] + lsb)}
+            # the integer holds the real value plus at most its error bound
+            tol = row["max_error"] + lsb
+            observed[name] = {"seen": seen, "analysed": row["range"], "tolerance": tol,
+                              "inside": bool(seen[0] >= row["range"][0] - tol and seen[1] <= row["range"][1] + tol)}
     return out
 
 
