@@ -142,6 +142,21 @@ def test_dbc_scalings_agree_with_the_c_interface(full_run):
     assert names[-2:] == ["alive_counter", "crc"] and cmd.get_signal_by_name("crc").length == 8
 
 
+def test_e2e_protection_matches_the_dbc_layout(full_run):
+    cantools = pytest.importorskip("cantools")
+    from dyncal_gen.codegen.dbc import crc8_sae_j1850, e2e_check, e2e_protect
+    out, _ = full_run
+    cmd = cantools.database.load_file(str(out / "dbc/dyncal.dbc")).get_message_by_name("ECU_COMMAND")
+    raw = cmd.encode({"m_inj": 31.25, "soi": -6.0, "egr_pos": 40.0, "vgt_pos": 75.0,
+                      "alive_counter": 0, "crc": 0})
+    frame = e2e_protect(raw, 9)
+    dec = cmd.decode(frame)
+    assert dec["alive_counter"] == 9 and dec["crc"] == crc8_sae_j1850(frame[:7])
+    assert dec["m_inj"] == 31.25 and dec["vgt_pos"] == 75.0      # the payload is untouched
+    assert e2e_check(frame) and not e2e_check(bytes([frame[0] ^ 1]) + frame[1:])
+    assert crc8_sae_j1850(b"123456789") == 0x4B                  # the standard check value
+
+
 def test_ecu_library_through_can_encoding_matches_float_reference(full_run):
     """Physical demand -> DBC-encoded frame -> raw -> ECU .so -> raw command -> DBC decode."""
     cantools = pytest.importorskip("cantools")

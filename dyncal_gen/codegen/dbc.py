@@ -118,6 +118,26 @@ def crc8_sae_j1850(data: bytes) -> int:
     return crc ^ 0xFF
 
 
+def e2e_protect(frame: bytes, counter: int) -> bytes:
+    """Put the alive counter (high nibble of byte 6) and the CRC (byte 7) into an 8-byte frame.
+
+    >>> f = e2e_protect(bytes(8), 5)
+    >>> e2e_check(f), f[6] >> 4
+    (True, 5)
+    """
+    if len(frame) != 8:
+        raise ValueError("classic CAN frames of the SIL are 8 bytes")
+    body = bytearray(frame)
+    body[6] = (body[6] & 0x0F) | ((counter & 0x0F) << 4)
+    body[7] = crc8_sae_j1850(bytes(body[:7]))
+    return bytes(body)
+
+
+def e2e_check(frame: bytes) -> bool:
+    """True if byte 7 is the CRC-8 SAE J1850 of bytes 0..6."""
+    return len(frame) == 8 and crc8_sae_j1850(bytes(frame[:7])) == frame[7]
+
+
 def _num(v: float) -> str:
     return repr(float(v))
 
