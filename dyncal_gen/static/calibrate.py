@@ -25,17 +25,29 @@ from ..controllers.common import Port
 from ..controllers.lookup import Axis, LookupMap
 from ..errors import UserInputError
 from ..signals import ACTUATORS
-from .doe import run_doe
+from .doe import RESPONSES, LineData, run_doe
 from .grid import fill_infeasible, residence_weights
-from .models import RESPONSE_MODELS, fit_line, fit_summary, transform
-from .optimise import SLACK_TOL, initial_guess, optimise_grid, predict_grid
+from .models import RESPONSE_MODELS, _usable, fit_line, fit_summary, transform
+from .optimise import SLACK_TOL, Corrections, initial_guess, optimise_grid
 from .settings import DEFAULT_SPEEDS, ENGINE_SPEEDS, StaticSettings
 from .verify import verify_cells
 
-ROUNDS = 3
-"""Optimise-verify rounds (the residual correction converges in two or three)."""
+MIN_ROUNDS, MAX_ROUNDS = 3, 4
+"""Optimise-verify rounds: at least three, more while the engine still misses a limit."""
+LIMIT_TOL = 0.01
+"""Relative tolerance of the verified limits (measurement on the engine vs the limit)."""
 INFEASIBLE_TOL = 5e-3
 """Emission slack (log or relative units) above which a limit counts as not met."""
+FAIL_FAST_TOL = 0.2
+"""Slack on the first solve above which the run stops at once (a limit missed by over ~20 %)."""
+CORRECTION_BANDWIDTH = 0.3
+"""Gaussian distance (normalised units) over which measurements inform a cell's correction."""
+CORRECTION_RIDGE = 0.05
+"""Ridge on the slope of the corrections, relative to the total weight of the data."""
+OWN_WEIGHT = 20.0
+"""Weight of the cell's own latest measurement in its correction."""
+TRUST_RADIUS = 0.4
+"""Trust region of the second round (normalised soi/EGR/VGT), halved every round after."""
 FULL_LOAD_MARGIN_NM = 2.0
 """Cells within this of the modelled full-load torque are left to the verification to decide."""
 
@@ -83,13 +95,15 @@ def _full_load(models, lines, settings: StaticSettings, seed: int) -> np.ndarray
     return np.array(out)
 
 
-def _limit_errors(sol, cells_of, settings: StaticSettings, speeds, torques, cycle_name: str):
+def _limit_errors(sol, cells_of, settings: StaticSettings, speeds, torques, cycle_name: str,
+                  tol: float = None):
     """Raise UserInputError naming the emission constraint the NLP could not meet, and by how much."""
+    tol = INFEASIBLE_TOL if tol is None else tol
     if settings.variant == "cycle-weighted":
         for key, lim, unit, opt in (("nox", settings.nox_limit, "ppm", "--nox-limit"),
                                     ("pm", settings.pm_limit, "g/h", "--pm-limit")):
             s = sol.cycle_slack[key]
-            if s > INFEASIBLE_TOL:
+            if s > tol:
                 raise UserInputError(
                     f"cycle mean {key.upper()} limit {lim:g} {unit} cannot be met on the {cycle_name} "
                     f"(lowest reachable about {lim * (1 + s):.4g} {unit}, over by {lim * s:.3g} {unit})",
@@ -98,7 +112,7 @@ def _limit_errors(sol, cells_of, settings: StaticSettings, speeds, torques, cycl
             ("NOx", sol.nox_slack, settings.nox_limit if settings.variant == "pointwise"
              else settings.outside_nox_limit_ppm, "ppm", "--nox-limit"),
             ("PM", sol.pm_slack, settings.pm_limit, "g/h", "--pm-limit")):
-        bad = (slack > INFEASIBLE_TOL) & cells_of
+        bad = (slack > tol) & cells_of
         if bad.any():
             i, j = np.unravel_index(np.argmax(np.where(bad, slack, -1)), slack.shape)
             reach = lim * np.exp(slack[i, j])
@@ -152,16 +166,23 @@ def calibrate(fmu, engine: str, settings: StaticSettings, progress=None) -> Stat
     limited = torques[None, :] <= settings.full_load_fraction * full_load[:, None]
     weights = residence_weights(speeds, torques, traj.n_eng, traj.tq_dem)
 
-    biases = {k: np.zeros((ns, nt)) for k in RESPONSE_MODELS}
+    corr = Corrections.zero(RESPONSE_MODELS, ns, nt)
     x0 = initial_guess(models, torques, settings)
     rounds = []
-    for rnd in range(ROUNDS):
-        sol = optimise_grid(models, torques, feasible, biases, weights, settings, x0, limited)
+    history = []
+    seen = [LineData(float(n), np.zeros((0, 4)), {k: np.zeros(0) for k in RESPONSES}, np.zeros(0))
+            for n in speeds]
+    for rnd in range(MAX_ROUNDS):
+        t_round = time.perf_counter()
+        radius = None if rnd == 0 else TRUST_RADIUS * 0.5 ** (rnd - 1)
+        sol = optimise_grid(models, torques, feasible, corr, weights, settings, x0, limited, radius)
         smoke = feasible & (sol.smoke_slack > SLACK_TOL)
         if smoke.any():  # torque not reachable above the smoke limit: out of the envelope
             feasible &= ~smoke
             reason = np.where(smoke, "above smoke-limited full load", reason)
-            sol = optimise_grid(models, torques, feasible, biases, weights, settings, x0, limited)
+            sol = optimise_grid(models, torques, feasible, corr, weights, settings, x0, limited, radius)
+        if rnd == 0:  # a limit missed by far on the models will not be rescued by the corrections
+            _limit_errors(sol, feasible & limited, settings, speeds, torques, settings.cycle, FAIL_FAST_TOL)
         slopes = np.full((ns, nt), 6.0)
         for i, lm in enumerate(models):
             ok = feasible[i]
@@ -177,22 +198,35 @@ def calibrate(fmu, engine: str, settings: StaticSettings, progress=None) -> Stat
             reason = np.where(fuel_limited, "above full load (fuel limit)",
                               np.where(missed, "torque not reached on the engine", reason))
             feasible &= ~missed
-        model_now = predict_grid(models, xc, {k: np.zeros((ns, nt)) for k in RESPONSE_MODELS})
-        for k, (out, _) in RESPONSE_MODELS.items():
-            biases[k] = np.where(feasible, transform(k, meas[out]) - model_now[k], 0.0)
+        for i in range(ns):  # every verified point so far joins the line's data for the corrections
+            ok = feasible[i]
+            seen[i] = LineData(seen[i].n_eng, np.vstack([seen[i].inputs, xc[i, ok]]),
+                               {k: np.concatenate([seen[i].outputs[k], meas[k][i, ok]]) for k in RESPONSES},
+                               np.zeros(len(seen[i].inputs) + int(ok.sum())))
+        history.append((xc.copy(), {k: v.copy() for k, v in meas.items()}, feasible.copy()))
+        corr = local_corrections(models, lines, seen, xc, meas, feasible)
         x0 = np.where(feasible[..., None], xc, x0)
         rounds.append({"round": rnd + 1, "ipopt_status": sol.status, "ipopt_iterations": sol.iterations,
-                       "max_abs_torque_bias_nm": round(float(np.abs(biases["tq_brk"][feasible]).max()), 3),
-                       "max_abs_log_nox_bias": round(float(np.abs(biases["log_nox"][feasible]).max()), 4)})
-        say(f"round {rnd + 1}: IPOPT {sol.status} ({sol.iterations} it), {int(feasible.sum())} cells verified")
+                       "max_abs_torque_correction_nm": round(float(np.abs(corr.offset["tq_brk"][feasible]).max()), 3),
+                       "max_abs_log_nox_correction": round(float(np.abs(corr.offset["log_nox"][feasible]).max()), 4)})
+        checks = verified_limits(meas, feasible, limited, weights, settings)
+        rounds[-1]["limits_met_on_engine"] = all(c["met"] for c in checks.values())
+        rounds[-1]["seconds"] = round(time.perf_counter() - t_round, 3)
+        say(f"round {rnd + 1}: IPOPT {sol.status} ({sol.iterations} it), {int(feasible.sum())} cells verified, "
+            f"limits {'met' if rounds[-1]['limits_met_on_engine'] else 'not yet met'} on the engine")
+        if rnd + 1 >= MIN_ROUNDS and rounds[-1]["limits_met_on_engine"]:
+            break
 
-    _limit_errors(sol, feasible & limited, settings, speeds, torques, settings.cycle)
+    xc, meas, replaced = best_measured(history, feasible, limited, settings)
+    checks = verified_limits(meas, feasible, limited, weights, settings)
     x_final = np.where(feasible[..., None], xc, np.nan)
     values = {a: fill_infeasible(x_final[..., k], feasible) for k, a in enumerate(ACTUATORS)}
     values["m_inj"] = np.where(reason == "below motoring", 0.0, values["m_inj"])  # fuel cut
     filled = [[int(i), int(j)] for i, j in zip(*np.nonzero(~feasible))]
 
     verified = _verification(meas, feasible, weights, torques, xc, settings)
+    verified["limits"] = checks
+    verified["cells_from_earlier_rounds"] = [[int(i), int(j)] for i, j in replaced]
     tag = VARIANT_TAGS[settings.variant]
     report = {
         "engine": str(engine), "variant": settings.variant, "grid": [ns, nt], "cycle": settings.cycle,
@@ -209,9 +243,123 @@ def calibrate(fmu, engine: str, settings: StaticSettings, progress=None) -> Stat
                          "reasons": {f"{i},{j}": str(reason[i, j]) for i, j in filled},
                          "fill": "nearest feasible cell along the torque axis (fuel cut below motoring)"},
         "rounds": rounds, "verification": verified,
+        "cells": {"weights": _grid_list(weights, 6), "feasible": feasible.astype(int).tolist(),
+                  "limited": limited.astype(int).tolist(),
+                  "measured": {k: _grid_list(np.where(feasible, meas[k], np.nan), 4)
+                               for k in ("tq_brk", "lambda_o", "nox_true", "pm")}},
     }
     maps = make_maps(values, speeds, torques, settings, tag, report)
     return StaticResult(maps, f"static_{tag}", report)
+
+
+def _cell_ok(meas: dict, i: int, j: int, limited: bool, settings: StaticSettings) -> bool:
+    """Does the measured point of cell (i, j) meet the smoke limit and the cell's own limits?"""
+    ok = meas["lambda_o"][i, j] >= settings.lambda_min * (1 - LIMIT_TOL)
+    if limited and settings.variant == "pointwise":
+        ok &= meas["nox_true"][i, j] <= settings.nox_limit * (1 + LIMIT_TOL)
+        if settings.pm_limit is not None:
+            ok &= meas["pm"][i, j] <= settings.pm_limit * (1 + LIMIT_TOL)
+    return bool(ok)
+
+
+def best_measured(history, feasible, limited, settings: StaticSettings):
+    """The last round's settings, except where the engine showed them outside a cell's limits.
+
+    There the lowest-fuel setting of an earlier round that met the cell's limits on the engine
+    is kept instead (the safeguard an engineer applies: a map cell is only released with a
+    measurement that meets its limits). Returns settings, measurements and the replaced cells.
+    """
+    xc, meas, _ = history[-1]
+    xc = xc.copy()
+    meas = {k: v.copy() for k, v in meas.items()}
+    replaced = []
+    for i, j in zip(*np.nonzero(feasible)):
+        if _cell_ok(meas, i, j, limited[i, j], settings):
+            continue
+        best = None
+        for xr, mr, fr in history[:-1]:
+            if fr[i, j] and _cell_ok(mr, i, j, limited[i, j], settings) and (
+                    best is None or xr[i, j, 0] < best[0][i, j, 0]):
+                best = (xr, mr)
+        if best is not None:
+            xc[i, j] = best[0][i, j]
+            for k in meas:
+                meas[k][i, j] = best[1][k][i, j]
+            replaced.append((i, j))
+    return xc, meas, replaced
+
+
+def local_corrections(models, lines, seen, xc, meas, feasible, bandwidth: float = CORRECTION_BANDWIDTH,
+                      ridge: float = CORRECTION_RIDGE, own_weight: float = OWN_WEIGHT) -> Corrections:
+    """First-order corrections of the models at every verified cell, from nearby measurements.
+
+    The residuals (measured - modelled) of the line's DoE points and of every verified point
+    so far are fitted by an affine function of the normalised settings around the cell's own
+    verified setting, with Gaussian distance weights (``bandwidth``), the cell's own latest
+    measurement weighted ``own_weight`` and a ridge on the slope (towards the model's own
+    gradient where the data say little). The NLP then sees a model that matches the engine at
+    the cell and has the engine's local slope there (first-order modifier adaptation).
+    """
+    ns, nt = feasible.shape
+    corr = Corrections.zero(RESPONSE_MODELS, ns, nt)
+    for i, lm in enumerate(models):
+        p = lm.models["tq_brk"]
+        xs = np.vstack([lines[i].inputs, seen[i].inputs])
+        outs = {k: np.concatenate([lines[i].outputs[k], seen[i].outputs[k]]) for k in RESPONSES}
+        zs = (xs - p.center) / p.half_span
+        for name, (out, _) in RESPONSE_MODELS.items():
+            use = _usable(name, xs, outs)
+            r_all = transform(name, outs[out][use]) - lm.models[name](xs[use])
+            z_all = zs[use]
+            for j in np.flatnonzero(feasible[i]):
+                zc = (xc[i, j] - p.center) / p.half_span
+                own = transform(name, np.array([meas[out][i, j]]))[0] - lm.models[name](xc[i, j][None])[0]
+                dz = np.vstack([z_all - zc, np.zeros((1, 4))])
+                r = np.append(r_all, own)
+                w = np.append(np.exp(-np.sum((z_all - zc) ** 2, axis=1) / bandwidth ** 2), own_weight)
+                a = np.hstack([np.ones((len(r), 1)), dz])
+                aw = a * w[:, None]
+                reg = np.diag([0.0] + [ridge * w.sum()] * 4)
+                theta = np.linalg.solve(aw.T @ a + reg, aw.T @ r)
+                corr.offset[name][i, j] = theta[0]
+                corr.gradient[name][i, j] = theta[1:]
+                corr.anchor[i, j] = zc
+    return corr
+
+
+def _grid_list(a: np.ndarray, digits: int) -> list:
+    """A grid as nested lists for JSON (NaN -> None)."""
+    return [[None if not np.isfinite(v) else round(float(v), digits) for v in row] for row in a]
+
+
+def verified_limits(meas: dict, feasible, limited, weights, settings: StaticSettings) -> dict:
+    """Each limit checked on the engine's settled values at the map cells.
+
+    Returns constraint name -> ``{"limit", "value", "met"}``; the smoke limit and the point-wise
+    limits take the worst cell, the cycle limits the residence-time weighted sum.
+    """
+    out = {}
+    lam = meas["lambda_o"][feasible]
+    out["smoke_lambda_min"] = {"limit": settings.lambda_min, "value": round(float(lam.min()), 4),
+                               "met": bool(lam.min() >= settings.lambda_min * (1 - LIMIT_TOL))}
+    cells = feasible & limited
+    if settings.variant == "pointwise":
+        checks = [("nox_cell_max_ppm", "nox_true", settings.nox_limit, cells)]
+        if settings.pm_limit is not None:
+            checks.append(("pm_cell_max_gph", "pm", settings.pm_limit, cells))
+    else:
+        off = cells & ~(np.asarray(weights) > 0)
+        checks = [("nox_off_cycle_cell_max_ppm", "nox_true", settings.outside_nox_limit_ppm, off)]
+        w = np.where(feasible, weights, 0.0)
+        for name, key, lim in (("nox_cycle_mean_ppm", "nox_true", settings.nox_limit),
+                               ("pm_cycle_mean_gph", "pm", settings.pm_limit)):
+            val = float(np.sum(w * np.where(feasible, meas[key], 0.0)))
+            out[name] = {"limit": lim, "value": round(val, 4), "met": bool(val <= lim * (1 + LIMIT_TOL))}
+    for name, key, lim, mask in checks:
+        if mask.any():
+            val = float(meas[key][mask].max())
+            out[name] = {"limit": lim, "value": round(val, 4), "met": bool(val <= lim * (1 + LIMIT_TOL))}
+    return out
 
 
 def _limits(settings: StaticSettings) -> dict:

@@ -92,14 +92,16 @@ class Polynomial:
 
 
 def fit_polynomial(x: np.ndarray, y: np.ndarray, bounds: Bounds, degree: int = 3,
-                   ridge: float = 1e-8) -> Polynomial:
-    """Least-squares polynomial of ``degree`` (tiny ridge for conditioning)."""
+                   ridge: float = 1e-8, weights: np.ndarray | None = None) -> Polynomial:
+    """(Weighted) least-squares polynomial of ``degree`` (tiny ridge for conditioning)."""
     b = bounds.as_dict()
     lo = np.array([b[a][0] for a in ACTUATORS])
     hi = np.array([b[a][1] for a in ACTUATORS])
     p = Polynomial(exponents(4, degree), np.zeros(0), 0.5 * (lo + hi), 0.5 * (hi - lo))
     a = p.basis(x)
-    coef = np.linalg.solve(a.T @ a + ridge * len(y) * np.eye(a.shape[1]), a.T @ y)
+    w = np.ones(len(y)) if weights is None else np.asarray(weights, float)
+    aw = a * w[:, None]
+    coef = np.linalg.solve(aw.T @ a + ridge * w.sum() * np.eye(a.shape[1]), aw.T @ y)
     return Polynomial(p.exps, coef, p.center, p.half_span)
 
 
@@ -130,18 +132,45 @@ class LineModels:
         return {k: m(x) for k, m in self.models.items()}
 
 
-def fit_line(line: LineData, bounds: Bounds, degree: int = 3) -> LineModels:
-    """Fit every response of :data:`RESPONSE_MODELS` on one speed line."""
-    lam = line.outputs["lambda_o"]
-    lean = lam >= 1.0
-    models, fit = {}, {}
+def _usable(name: str, inputs: np.ndarray, outputs: dict) -> np.ndarray:
+    lean = outputs["lambda_o"] >= 1.0
+    return lean & (inputs[:, 0] >= MIN_FUEL_FOR_EMISSIONS) if name.startswith("log_") else lean
+
+
+def fit_line(line: LineData, bounds: Bounds, degree: int = 3, extra: LineData | None = None,
+             extra_weight: float = 3.0, fit: dict | None = None) -> LineModels:
+    """Fit every response of :data:`RESPONSE_MODELS` on one speed line.
+
+    Parameters
+    ----------
+    line : LineData
+        The space-filling DoE of the line.
+    bounds : Bounds
+        Normalisation of the actuators.
+    degree : int
+        Polynomial degree.
+    extra : LineData, optional
+        Verification points measured at the map's own settings; they enter the fit with
+        ``extra_weight`` so the models sharpen where the optimum lies (as an engineer adds
+        validation points to a DoE and refits).
+    fit : dict, optional
+        Fit quality to keep (the DoE-only cross-validation) instead of computing it.
+    """
+    models, quality = {}, {}
     for name, (out, _) in RESPONSE_MODELS.items():
-        use = lean & (line.inputs[:, 0] >= MIN_FUEL_FOR_EMISSIONS) if name.startswith("log_") else lean
+        use = _usable(name, line.inputs, line.outputs)
         x, y = line.inputs[use], transform(name, line.outputs[out][use])
-        models[name] = fit_polynomial(x, y, bounds, degree)
-        rmse, r2 = _cross_validate(x, y, bounds, degree)
-        fit[name] = {"rmse": rmse, "r2_percent": r2, "points": int(use.sum())}
-    return LineModels(line.n_eng, models, fit)
+        w = np.ones(len(y))
+        if extra is not None and len(extra.inputs):
+            use_e = _usable(name, extra.inputs, extra.outputs)
+            x = np.vstack([x, extra.inputs[use_e]])
+            y = np.concatenate([y, transform(name, extra.outputs[out][use_e])])
+            w = np.concatenate([w, np.full(int(use_e.sum()), extra_weight)])
+        models[name] = fit_polynomial(x, y, bounds, degree, weights=w)
+        if fit is None:
+            rmse, r2 = _cross_validate(x, y, bounds, degree)
+            quality[name] = {"rmse": rmse, "r2_percent": r2, "points": int(use.sum())}
+    return LineModels(line.n_eng, models, fit if fit is not None else quality)
 
 
 def fit_summary(lines: list[LineModels]) -> dict:

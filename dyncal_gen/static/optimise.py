@@ -40,6 +40,38 @@ SLACK_TOL = 1e-3
 
 
 @dataclass(frozen=True, eq=False)
+class Corrections:
+    """Per-cell affine corrections of the response models from engine measurements.
+
+    At cell ``(i, j)`` the corrected response is ``model(z) + offset + gradient . (z - anchor)``
+    in normalised actuator units: a first-order modifier, estimated from the measurements
+    near the cell's last verified setting ``anchor``.
+    """
+
+    offset: dict
+    """Response name -> (speeds, torques) additive correction at the anchor."""
+    gradient: dict
+    """Response name -> (speeds, torques, 4) correction of the model gradient."""
+    anchor: np.ndarray
+    """(speeds, torques, 4) normalised settings the corrections were taken at."""
+
+    @classmethod
+    def zero(cls, names, ns: int, nt: int) -> "Corrections":
+        """No correction (the models as fitted)."""
+        return cls({k: np.zeros((ns, nt)) for k in names}, {k: np.zeros((ns, nt, 4)) for k in names},
+                   np.zeros((ns, nt, 4)))
+
+    def at(self, name: str, i: int, j: int, z):
+        """Correction of ``name`` at cell (i, j) for normalised settings ``z`` (numpy or CasADi)."""
+        g = self.gradient[name][i, j]
+        out = float(self.offset[name][i, j])
+        for k in range(4):
+            if g[k] != 0.0:
+                out = out + float(g[k]) * (z[k] - float(self.anchor[i, j, k]))
+        return out
+
+
+@dataclass(frozen=True, eq=False)
 class Solution:
     """Result of one grid optimisation."""
 
@@ -85,8 +117,9 @@ def initial_guess(models: list[LineModels], torques: np.ndarray, settings: Stati
 
 
 def optimise_grid(models: list[LineModels], torques: np.ndarray, feasible: np.ndarray,
-                  biases: dict, weights: np.ndarray, settings: StaticSettings,
-                  x0: np.ndarray, limited: np.ndarray | None = None) -> Solution:
+                  corr: Corrections, weights: np.ndarray, settings: StaticSettings,
+                  x0: np.ndarray, limited: np.ndarray | None = None,
+                  radius: float | None = None) -> Solution:
     """Solve the grid NLP (see the module docstring).
 
     Parameters
@@ -97,8 +130,8 @@ def optimise_grid(models: list[LineModels], torques: np.ndarray, feasible: np.nd
         Torque breakpoints [Nm].
     feasible : bool array (speeds, torques)
         Cells to optimise; the others are left NaN (filled later).
-    biases : dict
-        Response name -> (speeds, torques) additive correction of the model.
+    corr : Corrections
+        Per-cell corrections of the models from the engine measurements so far.
     weights : array (speeds, torques)
         Cycle residence-time weights (sum 1); used by ``cycle-weighted``.
     settings : StaticSettings
@@ -108,6 +141,9 @@ def optimise_grid(models: list[LineModels], torques: np.ndarray, feasible: np.nd
     limited : bool array (speeds, torques), optional
         Cells where point-wise emission limits apply (default all; the full-load region is
         left to the smoke limit, as production calibrations do).
+    radius : float, optional
+        Trust region: soi, EGR and VGT stay within this (normalised units) of ``x0``, so the
+        measured-minus-modelled corrections taken at ``x0`` stay valid where the step lands.
     """
     import casadi as ca
 
@@ -141,10 +177,10 @@ def optimise_grid(models: list[LineModels], torques: np.ndarray, feasible: np.nd
     for k, (i, j) in enumerate(cells):
         zc = z[:, k]
         lm = models[i].models
-        tq = lm["tq_brk"].symbolic(zc) + biases["tq_brk"][i, j]
-        phi = lm["phi"].symbolic(zc) + biases["phi"][i, j]
-        lnox = lm["log_nox"].symbolic(zc) + biases["log_nox"][i, j]
-        lpm = lm["log_pm"].symbolic(zc) + biases["log_pm"][i, j]
+        tq = lm["tq_brk"].symbolic(zc) + corr.at("tq_brk", i, j, zc)
+        phi = lm["phi"].symbolic(zc) + corr.at("phi", i, j, zc)
+        lnox = lm["log_nox"].symbolic(zc) + corr.at("log_nox", i, j, zc)
+        lpm = lm["log_pm"].symbolic(zc) + corr.at("log_pm", i, j, zc)
         m_inj = zc[0] * half[0] + center[0]
         cost += fuel_w[i, j] * m_inj
         g.append((tq - torques[j]) / 100.0)
@@ -190,8 +226,12 @@ def optimise_grid(models: list[LineModels], torques: np.ndarray, feasible: np.nd
     v = ca.vertcat(ca.reshape(z, -1, 1), s_smoke, s_nox, s_pm, s_cyc)
     z0 = ((np.array([x0[i, j] for i, j in cells]) - center) / half).clip(-1, 1)
     v0 = np.concatenate([z0.reshape(-1), np.zeros(3 * nc + 2)])
-    lbv = np.concatenate([-np.ones(4 * nc), np.zeros(3 * nc + 2)])
-    ubv = np.concatenate([np.ones(4 * nc), np.full(3 * nc + 2, np.inf)])
+    zlo, zhi = -np.ones((nc, 4)), np.ones((nc, 4))
+    if radius is not None:
+        zlo[:, 1:] = np.maximum(-1.0, z0[:, 1:] - radius)
+        zhi[:, 1:] = np.minimum(1.0, z0[:, 1:] + radius)
+    lbv = np.concatenate([zlo.reshape(-1), np.zeros(3 * nc + 2)])
+    ubv = np.concatenate([zhi.reshape(-1), np.full(3 * nc + 2, np.inf)])
     nlp = {"x": v, "f": cost, "g": ca.vertcat(*g)}
     opts = {"print_time": False, "ipopt": {"print_level": 0, "sb": "yes", "max_iter": 3000, "tol": 1e-8,
                                            "acceptable_tol": 1e-6}}
@@ -207,19 +247,26 @@ def optimise_grid(models: list[LineModels], torques: np.ndarray, feasible: np.nd
         slacks["smoke"][i, j] = vv[4 * nc + k]
         slacks["nox"][i, j] = vv[5 * nc + k]
         slacks["pm"][i, j] = vv[6 * nc + k]
-    predicted = predict_grid(models, x, biases)
+    predicted = predict_grid(models, x, corr)
     return Solution(x, predicted, slacks["smoke"], slacks["nox"], slacks["pm"],
                     {"nox": float(vv[7 * nc]), "pm": float(vv[7 * nc + 1])},
                     str(stats.get("return_status")), int(stats.get("iter_count", 0)))
 
 
-def predict_grid(models: list[LineModels], x: np.ndarray, biases: dict) -> dict:
-    """Bias-corrected model responses at settings ``x`` (speeds, torques, 4); NaN where x is."""
+def predict_grid(models: list[LineModels], x: np.ndarray, corr: Corrections | None = None) -> dict:
+    """(Corrected) model responses at settings ``x`` (speeds, torques, 4); NaN where x is."""
     ns, nt, _ = x.shape
-    out = {name: np.full((ns, nt), np.nan) for name in biases}
+    names = list(models[0].models)
+    out = {name: np.full((ns, nt), np.nan) for name in names}
     for i, lm in enumerate(models):
         ok = np.isfinite(x[i, :, 0])
         if ok.any():
             for name, val in lm.predict(x[i, ok]).items():
-                out[name][i, ok] = val + biases[name][i, ok]
+                out[name][i, ok] = val
+            if corr is not None:
+                p = lm.models[names[0]]
+                for j in np.flatnonzero(ok):
+                    z = (x[i, j] - p.center) / p.half_span
+                    for name in names:
+                        out[name][i, j] += corr.at(name, i, j, z)
     return out
