@@ -25,12 +25,14 @@ from ..identify.threads import limit_threads
 OPTION_SETTINGS = {
     "input_delays": {"polynomial": "input_delays", "narx": "input_delays"},
     "output_delays": {"polynomial": "output_delays", "narx": "output_delays"},
+    "input_delay_start": {"polynomial": "input_delay_start", "narx": "input_delay_start"},
     "degree": {"polynomial": "degree"},
     "regressors": {"polynomial": "regressors"},
     "terms": {"polynomial": "max_terms"},
     "hidden": {"narx": "hidden"},
     "states": {"ssnn": "n_states"},
     "activations": {"ssnn": "activations"},
+    "direct": {"ssnn": "direct"},
     "epochs": {"narx": "epochs", "ssnn": "epochs", "hw": "epochs"},
     "optimizer": {"narx": "optimizer", "ssnn": "optimizer"},
     "units": {"hw": "units"},
@@ -41,7 +43,7 @@ OPTION_SETTINGS = {
     "normalisation": {"polynomial": "normalisation", "narx": "normalisation", "ssnn": "normalisation",
                       "hw": "normalisation"},
 }
-VOLTERRA_FIXED = ("input_delays", "output_delays", "degree", "regressors", "terms")
+VOLTERRA_FIXED = ("input_delays", "output_delays", "input_delay_start", "degree", "regressors", "terms")
 """Options the eq. 3.14 set fixes (lag 1, degree 2, its own terms, no selection)."""
 AUTO_ORDER = ("volterra", "polynomial", "narx", "ssnn", "hw")
 
@@ -67,6 +69,9 @@ def register(subparsers) -> None:
     p.add_argument("--evaluate", metavar="MODEL_JSON", help="score a saved model on --data instead of fitting")
     p.add_argument("--input-delays", type=int, help="lags per input (polynomial, narx)")
     p.add_argument("--output-delays", type=int, help="output lags (polynomial, narx)")
+    p.add_argument("--input-delay-start", type=int,
+                   help="smallest input lag: 1 (default) = u(t-1) first, 0 = the output may react in the "
+                        "same sample (polynomial, narx)")
     p.add_argument("--degree", type=int, help="polynomial degree")
     p.add_argument("--regressors", choices=("full", "volterra2", "eq4.15", "eq5.1"), help="polynomial term set")
     p.add_argument("--terms", type=int, help="most terms FROLS may select (polynomial)")
@@ -74,6 +79,8 @@ def register(subparsers) -> None:
     p.add_argument("--states", type=int, help="states of the SSNN (2-5)")
     p.add_argument("--activations", type=lambda s: tuple(a.strip() for a in s.split(",")),
                    help="SSNN units, e.g. tansig,purelin,logsig")
+    p.add_argument("--direct", action="store_const", const=True,
+                   help="SSNN with feed-through: x(t+1) = f(x(t), u(t+1))")
     p.add_argument("--epochs", type=int, help="training iterations (narx, ssnn, hw)")
     p.add_argument("--optimizer", choices=("auto", "lm", "lbfgs"), help="narx/ssnn optimiser")
     p.add_argument("--units", type=int, help="sigmoid units per input nonlinearity (hw)")

@@ -262,8 +262,14 @@ class NnarxModel(DynamicModel):
             res = optimise(lambda th: forward(th, R_sp, shapes) - y_sp,
                            lambda th: (forward(th, R_sp, shapes) - y_sp, per_sample_gradients(th, R_sp, shapes)[0]),
                            theta, s.warm_start_epochs, l2=s.regularisation, what="NN-NARX series-parallel training")
-            theta = res.theta
             info["warm_start_iterations"] = res.iterations
+            # Keep the one-step weights only if they simulate better than the initial ones.
+            fr_warm = self._free_run_residuals(res.theta, train)
+            fr_init = self._free_run_residuals(theta, train)
+            if np.all(np.isfinite(fr_warm)) and fr_warm @ fr_warm <= fr_init @ fr_init:
+                theta = res.theta
+            else:
+                info["warm_start_rejected"] = True
         val = None
         if validation:
             def val(th):

@@ -45,6 +45,9 @@ class SsnnSettings:
     """Hidden units of each state's layer, one activation name per unit."""
     bias: bool = False
     """Give each hidden unit a bias (the thesis's networks have none)."""
+    direct: bool = False
+    """Feed-through: the update takes the inputs of the sample it produces, x(t+1) = f(x(t), u(t+1)),
+    for plants whose output reacts within one sample at this rate (``step`` then takes u(t+1))."""
     epochs: int = 100
     """Free-run training iterations."""
     warm_start_epochs: int = 30
@@ -195,6 +198,13 @@ class SsnnModel(DynamicModel):
             X.append(x)
         return np.array(X)
 
+    def _advance(self, un):
+        """Inputs as the state update sees them: u(t+1) at row t with ``direct`` (last row held)."""
+        return np.vstack([un[1:], un[-1:]]) if self.settings.direct else un
+
+    def _inputs(self, u) -> np.ndarray:
+        return self._advance(super()._inputs(u))
+
     def _simulate_n(self, un, yn_hist) -> np.ndarray:
         return self._states(self.theta, un, float(yn_hist[0]))[:, 0]
 
@@ -308,6 +318,8 @@ class SsnnModel(DynamicModel):
     def _fit_n(self, train, validation) -> None:
         import torch
 
+        train = [(self._advance(un), yn) for un, yn in train]
+        validation = [(self._advance(un), yn) for un, yn in validation]
         s = self.settings
         n_u = train[0][0].shape[1]
         n, l, d = self._dims(n_u)
@@ -345,8 +357,16 @@ class SsnnModel(DynamicModel):
 
             r = optimise(res, jac, theta, s.warm_start_epochs, l2=s.regularisation,
                          what="SSNN one-step training")
-            theta = r.theta
             info["warm_start_iterations"] = r.iterations
+            # A one-step fit can be unstable in free run; then the free-run training starts
+            # from the initial weights instead (small output weights: a stable start).
+            fr_warm = self._free_run_residuals(r.theta, train)
+            fr_init = self._free_run_residuals(theta, train)
+            if np.all(np.isfinite(fr_warm)) and (fr_warm @ fr_warm <= fr_init @ fr_init
+                                                 or not np.all(np.isfinite(fr_init))):
+                theta = r.theta
+            else:
+                info["warm_start_rejected"] = True
         val = None
         if validation:
             def val(th):
