@@ -123,6 +123,47 @@ def test_ubsan_and_asan_clean_on_random_raw_vectors(full_run, tmp_path):
     assert run.stdout.startswith("checksum ")
 
 
+ECU_DRIVER = r"""
+#include <stdio.h>
+#include "dyncal_ecu_SET.h"
+int main(void)
+{
+    dyncal_ecu_state_t s;
+    dyncal_ecu_in_t in;
+    dyncal_ecu_out_t out;
+    uint32_t x = 7u;
+    unsigned long sum = 0ul;
+    dyncal_ecu_init(&s);
+    for (uint32_t k = 0u; k < 50000u; k++) {
+        x = x * 1103515245u + 12345u;
+        in.n_eng = (uint16_t)(x >> 16);
+        x = x * 1103515245u + 12345u;
+        in.tq_dem = (uint16_t)(x >> 16);
+        dyncal_ecu_step(&s, &in, &out);
+        sum += (unsigned long)out.m_inj + out.soi + out.egr_pos + out.vgt_pos;
+    }
+    printf("%lu\n", sum);
+    return 0;
+}
+"""
+
+
+def test_ecu_wrappers_ubsan_and_asan_clean(full_run, tmp_path):
+    out, res = full_run
+    cdir = out / "c"
+    for set_name, elements in res["sets"].items():
+        main = tmp_path / f"main_{set_name}.c"
+        main.write_text(ECU_DRIVER.replace("SET", set_name))
+        srcs = [cdir / "dyncal_fixpt.c", cdir / f"dyncal_ecu_{set_name}.c",
+                *[cdir / f"dyncal_{e}.c" for e in elements.values()]]
+        exe = tmp_path / f"ecu_{set_name}"
+        subprocess.run(["gcc", *build.HOST_FLAGS, *build.SANITIZE_FLAGS, f"-I{cdir}", *map(str, srcs), str(main),
+                        "-o", str(exe)], check=True)
+        run = subprocess.run([str(exe)], capture_output=True, text=True, timeout=120)
+        assert run.returncode == 0 and "runtime error" not in run.stderr, run.stderr
+        assert int(run.stdout) > 0
+
+
 def test_dbc_scalings_agree_with_the_c_interface(full_run):
     cantools = pytest.importorskip("cantools")
     out, _ = full_run
