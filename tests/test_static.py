@@ -81,13 +81,14 @@ def test_map_meets_torque_at_its_cells_on_the_settled_engine(pointwise, engine_f
 
 
 def _checkerboards(values: np.ndarray, span: float, bound: float) -> int:
-    """Sign-alternating neighbouring second differences, both above ``bound`` of the span."""
+    """Zig-zags: three consecutive second differences (along either axis) alternating in sign,
+    each above ``bound`` of the span (one step gives two, a zig-zag over five cells three)."""
     count = 0
     for v in (values, values.T):
         d2 = np.diff(v, 2, axis=1) / span
-        alt = (np.sign(d2[:, 1:]) * np.sign(d2[:, :-1]) < 0) & (np.abs(d2[:, 1:]) > bound) & (
-            np.abs(d2[:, :-1]) > bound)
-        count += int(alt.sum())
+        big = np.abs(d2) > bound
+        flips = np.sign(d2[:, 1:]) * np.sign(d2[:, :-1]) < 0
+        count += int((flips[:, 1:] & flips[:, :-1] & big[:, 2:] & big[:, 1:-1] & big[:, :-2]).sum())
     return count
 
 
@@ -98,9 +99,11 @@ def test_maps_are_smooth(pointwise):
         assert _checkerboards(m.values, m.output.hi - m.output.lo, 0.25) == 0, act
 
 
-def test_checkerboard_detector_finds_one():
+def test_checkerboard_detector_finds_one_and_ignores_a_step():
     board = np.indices((6, 6)).sum(axis=0) % 2 * 50.0
     assert _checkerboards(board, 100.0, 0.25) > 0
+    step = np.where(np.arange(6) < 3, 0.0, 50.0)[None, :].repeat(6, axis=0)
+    assert _checkerboards(step, 100.0, 0.25) == 0
 
 
 def test_unreachable_cells_are_marked_and_filled(pointwise):

@@ -1,7 +1,7 @@
 # Steady-state response surfaces per speed line: cubic polynomials fitted to the settled DoE.
 """Polynomial response models of the settled engine (one set per speed line), as MBC fits them.
 
-Each speed line gets cubic polynomials in the four actuators (normalised to [-1, 1] over the
+Each speed line gets polynomials (cubic when the line has enough points, else quadratic) in the four actuators (normalised to [-1, 1] over the
 calibration bounds) for brake torque, the fuel-air equivalence ratio ``phi = 1/lambda_o``,
 ``log(NOx)`` and ``log(PM)``. Emissions are modelled in log space because they act
 multiplicatively (EGR, timing); the fit uses only points that ran at ``lambda_o >= 1`` (richer
@@ -137,7 +137,19 @@ def _usable(name: str, inputs: np.ndarray, outputs: dict) -> np.ndarray:
     return lean & (inputs[:, 0] >= MIN_FUEL_FOR_EMISSIONS) if name.startswith("log_") else lean
 
 
-def fit_line(line: LineData, bounds: Bounds, degree: int = 3, extra: LineData | None = None,
+def choose_degree(points: int, highest: int = 3) -> int:
+    """Highest polynomial degree with at least 2.5 points per coefficient (cubic: 88 points).
+
+    >>> choose_degree(192), choose_degree(48)
+    (3, 2)
+    """
+    for d in range(highest, 0, -1):
+        if points >= 2.5 * len(exponents(4, d)):
+            return d
+    return 1
+
+
+def fit_line(line: LineData, bounds: Bounds, degree: int | None = None, extra: LineData | None = None,
              extra_weight: float = 3.0, fit: dict | None = None) -> LineModels:
     """Fit every response of :data:`RESPONSE_MODELS` on one speed line.
 
@@ -147,8 +159,8 @@ def fit_line(line: LineData, bounds: Bounds, degree: int = 3, extra: LineData | 
         The space-filling DoE of the line.
     bounds : Bounds
         Normalisation of the actuators.
-    degree : int
-        Polynomial degree.
+    degree : int, optional
+        Polynomial degree (default: :func:`choose_degree` of the usable points, per response).
     extra : LineData, optional
         Verification points measured at the map's own settings; they enter the fit with
         ``extra_weight`` so the models sharpen where the optimum lies (as an engineer adds
@@ -160,16 +172,17 @@ def fit_line(line: LineData, bounds: Bounds, degree: int = 3, extra: LineData | 
     for name, (out, _) in RESPONSE_MODELS.items():
         use = _usable(name, line.inputs, line.outputs)
         x, y = line.inputs[use], transform(name, line.outputs[out][use])
+        deg = choose_degree(len(y)) if degree is None else degree
         w = np.ones(len(y))
         if extra is not None and len(extra.inputs):
             use_e = _usable(name, extra.inputs, extra.outputs)
             x = np.vstack([x, extra.inputs[use_e]])
             y = np.concatenate([y, transform(name, extra.outputs[out][use_e])])
             w = np.concatenate([w, np.full(int(use_e.sum()), extra_weight)])
-        models[name] = fit_polynomial(x, y, bounds, degree, weights=w)
+        models[name] = fit_polynomial(x, y, bounds, deg, weights=w)
         if fit is None:
-            rmse, r2 = _cross_validate(x, y, bounds, degree)
-            quality[name] = {"rmse": rmse, "r2_percent": r2, "points": int(use.sum())}
+            rmse, r2 = _cross_validate(x, y, bounds, deg)
+            quality[name] = {"rmse": rmse, "r2_percent": r2, "points": int(use.sum()), "degree": deg}
     return LineModels(line.n_eng, models, fit if fit is not None else quality)
 
 
@@ -179,7 +192,7 @@ def fit_summary(lines: list[LineModels]) -> dict:
     for name in RESPONSE_MODELS:
         r2 = [m.fit[name]["r2_percent"] for m in lines]
         rmse = [m.fit[name]["rmse"] for m in lines]
-        out[name] = {"r2_percent_min": round(min(r2), 3), "r2_percent_mean": round(float(np.mean(r2)), 3),
+        out[name] = {"degrees": sorted({m.fit[name]["degree"] for m in lines}),"r2_percent_min": round(min(r2), 3), "r2_percent_mean": round(float(np.mean(r2)), 3),
                      "rmse_mean": round(float(np.mean(rmse)), 5),
                      "unit": {"tq_brk": "Nm", "phi": "-", "log_nox": "ln ppm", "log_pm": "ln g/h"}[name]}
     return out
