@@ -19,7 +19,7 @@ from ..errors import UserInputError
 from ..controllers.hammerstein import SIGMOID_SPAN, sigmoid
 from . import intmodel as im
 from .design import Calibration, Design, StateField
-from .fixpt import Q, Report, clip, const, frac_for
+from .fixpt import Q, Report, clip, const, frac_for, io_scaling
 from .ports import input_conversion, output_conversion
 
 F_S = 24
@@ -54,14 +54,34 @@ def _impulse(b, f, nk, n=4000) -> np.ndarray:
     return lfilter(np.concatenate([np.zeros(nk), b]), np.concatenate([[1.0], f]), imp)
 
 
+def _pick_word(values: np.ndarray, sensitivity: np.ndarray, budget: float) -> tuple[int, np.ndarray, int]:
+    """Binary point, stored integers and word length (16 or 32) of a weight array.
+
+    int16 is chosen when ``sum(|rounding error| * sensitivity) <= budget``.
+    """
+    m = float(np.max(np.abs(values), initial=1e-3))
+    f16 = frac_for(-m, m, word=16)
+    q16 = np.round(values * 2.0**f16).astype(np.int64)
+    if len(values) and float(np.sum(np.abs(q16 * 2.0**-f16 - values) * sensitivity)) <= budget:
+        return f16, q16, 16
+    f32 = frac_for(-m, m)
+    return f32, np.round(values * 2.0**f32).astype(np.int64), 32
+
+
 def design(ctrl) -> Design:
     """Fixed-point design of a :class:`~dyncal_gen.controllers.HammersteinWienerController`."""
     out = ctrl.output
     rep = Report(ctrl.name)
     sig_err = _sigmoid_error()
     rep.notes.append(f"sigmoid: {SIG_POINTS}-point Q15 table on [-8, 8], worst-case error {sig_err:.2e}")
-    ins, zs = [], []
+    ins = []
+    # word length of the weight arrays: int16 when its rounding, carried through the linear block
+    # and the output map, costs under 1/32 of an output LSB per array, else int32
+    max_slope_pwl = float(np.max(np.abs(np.diff(ctrl.pwl_values) / np.diff(ctrl.pwl_breakpoints))))
+    lsb_n = io_scaling(out.signal).scale / out.scale
     for i, (port, nl, lb) in enumerate(zip(ctrl.inputs, ctrl.input_nonlinearity, ctrl.linear_block)):
+        h = _impulse(lb.b, lb.f, lb.nk)
+        budget = lsb_n / (32 * len(ctrl.inputs) * max(float(np.sum(np.abs(h))) * max_slope_pwl, 1e-9))
         lo_n, hi_n = sorted((port.normalise(port.lo), port.normalise(port.hi)))
         f_x = min(28, frac_for(lo_n, hi_n))
         conv = input_conversion(f"x{i}", port.signal, port.lo, port.hi, 1.0 / port.scale,
@@ -73,13 +93,12 @@ def design(ctrl) -> Design:
             raise UserInputError(f"sigmoid argument |w*x + b| reaches {float(np.max(span)):.4g}; the "
                                  "fixed-point argument (Q24) holds |w*x + b| < 120",
                                  source=ctrl.name, field=f"input_nonlinearity[{i}]")
-        fw = frac_for(-np.max(np.abs(w), initial=1e-3), np.max(np.abs(w), initial=1e-3))
-        wq = np.round(w * 2.0**fw).astype(np.int64)
+        a = np.asarray(nl.output_weights)
+        xmax = max(abs(x.lo), abs(x.hi))
+        fw, wq, w_word = _pick_word(w, 0.25 * np.abs(a) * xmax, budget)
         bq = np.round(np.asarray(nl.biases) * 2.0**F_S).astype(np.int64)
         bq = np.clip(bq, -(2**31), 2**31 - 1)
-        a = np.asarray(nl.output_weights)
-        fa = frac_for(-np.max(np.abs(a), initial=1e-3), np.max(np.abs(a), initial=1e-3))
-        aq = np.round(a * 2.0**fa).astype(np.int64)
+        fa, aq, a_word = _pick_word(a, np.ones_like(a), budget)
         # v interval and error
         v_lo = nl.offset + min(nl.linear * x.lo, nl.linear * x.hi)
         v_hi = nl.offset + max(nl.linear * x.lo, nl.linear * x.hi)
@@ -96,7 +115,6 @@ def design(ctrl) -> Design:
         lin = const(f"lin{i}", nl.linear)
         v_err += off.err + lin.err + (len(w) + 1) * 0.5 * 2.0**-f_v
         v = Q.value(f"v{i}", v_lo, v_hi, f_v, v_err, note="sigmoid network output")
-        h = _impulse(lb.b, lb.f, lb.nk)
         g = _impulse([1.0], lb.f, 0)
         # the block starts from rest: past inputs are 0 until the history fills, so the
         # interval of the inputs it sums is v's interval widened to contain 0
@@ -104,8 +122,13 @@ def design(ctrl) -> Design:
         z_lo = float(np.sum(np.minimum(h * v_lo0, h * v_hi0)))
         z_hi = float(np.sum(np.maximum(h * v_lo0, h * v_hi0)))
         ins.append(dict(port=port, conv=conv, nl=nl, lb=lb, fw=fw, wq=wq, bq=bq, fa=fa, aq=aq,
-                        off=off, lin=lin, v=v, h=h, g=g, z=(z_lo, z_hi)))
-        rep.add(x, v)
+                        w_word=w_word, a_word=a_word, off=off, lin=lin, v=v, h=h, g=g, z=(z_lo, z_hi)))
+        rep.add(x)
+        for key, arr, q, fr, word in (("w", w, wq, fw, w_word), ("a", a, aq, fa, a_word)):
+            if len(arr):
+                rep.add(Q(f"{key}{i}", float(arr.min()), float(arr.max()), fr,
+                          float(np.max(np.abs(q * 2.0**-fr - arr))), word=word, note="weight array"))
+        rep.add(v)
     zmax = max(max(abs(d["z"][0]), abs(d["z"][1])) for d in ins)
     f_z = min(28, frac_for(-zmax * 1.25 * len(ins), zmax * 1.25 * len(ins), headroom_bits=2))
     x_lo = x_hi = x_err = 0.0
@@ -160,11 +183,11 @@ def design(ctrl) -> Design:
                            "fb": d["fb"], "ff": d["ff"], "taps": taps, "f": [int(c) for c in d["fq_lin"]],
                            "sh_b": d["fb"] + d["v"].frac - f_z, "sh_f": d["ff"],
                            "hist": hist, "nf": len(lb.f), "nk": lb.nk})
-        for key, arr, fr, what in (("w", d["wq"], d["fw"], "sigmoid input weights"),
-                                   ("b", d["bq"], F_S, "sigmoid biases"),
-                                   ("a", d["aq"], d["fa"], "sigmoid output weights")):
+        for key, arr, fr, what, word in (("w", d["wq"], d["fw"], "sigmoid input weights", d["w_word"]),
+                                         ("b", d["bq"], F_S, "sigmoid biases", 32),
+                                         ("a", d["aq"], d["fa"], "sigmoid output weights", d["a_word"])):
             if len(arr):
-                calib.append(Calibration(f"dyncal_{n}_{key}{i}", "int32_t", (len(arr),),
+                calib.append(Calibration(f"dyncal_{n}_{key}{i}", f"int{word}_t", (len(arr),),
                                          [int(v) for v in arr], f"{what} of {sig} (Q{fr})", "VAL_BLK",
                                          2.0**-fr))
         calib.append(Calibration(f"dyncal_{n}_nb{i}", "int32_t", (len(taps),), [t["coef"] for t in taps],
