@@ -1,9 +1,9 @@
 # Benchmark: generate, compile and verify the demo calibrations; print error, size and tool figures.
 """Print the figures of the code generator on the hand-made demo calibrations.
 
-Run ``python bench/codegen_verify.py [--vectors N] [--samples N] [--out DIR]``. It writes the demo
+Run ``python bench/codegen_verify.py [--vectors N] [--cycle eudc|nedc|udc|synthetic] [--out DIR]``. It writes the demo
 dynamic set (3 Volterra + 1 Hammerstein-Wiener) and the demo 16 x 16 map set,
-a drive-cycle-like trajectory, runs ``generate`` with verification and prints
+the EUDC operating trajectory (or a synthetic one), runs ``generate`` with verification and prints
 one table per figure: C vs bit-exact model, fixed vs float error (random
 vectors and trajectory), worst-case bounds, Cortex-M4 sizes, cppcheck counts.
 """
@@ -25,7 +25,8 @@ from dyncal_gen.controllers import save_element
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--vectors", type=int, default=100_000)
-    ap.add_argument("--samples", type=int, default=4000, help="trajectory samples at 10 Hz")
+    ap.add_argument("--cycle", default="eudc", help="eudc, nedc, udc (dyncal_gen.cycles) or synthetic")
+    ap.add_argument("--samples", type=int, default=4000, help="samples of the synthetic trajectory")
     ap.add_argument("--out", default=None)
     args = ap.parse_args()
     root = Path(args.out or tempfile.mkdtemp(prefix="dyncal_codegen_bench_"))
@@ -33,9 +34,15 @@ def main() -> None:
         (root / folder).mkdir(parents=True, exist_ok=True)
         for e in s.elements.values():
             save_element(e, root / folder / f"{e.name}.json")
-    t = ex.demo_trajectory(args.samples, seed=11)
-    np.savetxt(root / "cycle.csv", np.column_stack([t["t"], t["n_eng"], t["tq_dem"]]), delimiter=",",
-               header="t,n_eng,tq_dem", comments="")
+    if args.cycle == "synthetic":
+        t = ex.demo_trajectory(args.samples, seed=11)
+        cols = (t["t"], t["n_eng"], t["tq_dem"])
+    else:
+        from dyncal_gen.cycles.catalogue import operating_trajectory
+        tr = operating_trajectory(args.cycle)
+        cols = (tr.time_s, tr.n_eng, tr.tq_dem)
+    np.savetxt(root / "cycle.csv", np.column_stack(cols), delimiter=",", header="t,n_eng,tq_dem", comments="")
+    print(f"trajectory: {args.cycle}, {len(cols[0])} samples")
     t0 = time.perf_counter()
     res = generate(CodegenSettings(out=root / "ecu", controllers=root / "controllers", maps=root / "maps",
                                    verify=True, trajectory=root / "cycle.csv", vectors=args.vectors))

@@ -30,10 +30,12 @@ def demo_inputs(tmp_path_factory):
     root = tmp_path_factory.mktemp("codegen_in")
     ctl = write_folder(root / "controllers", ex.demo_dynamic_set().elements.values())
     maps = write_folder(root / "maps", ex.demo_static_set().elements.values())
-    t = ex.demo_trajectory(2000, seed=3)          # 200 s of urban / extra-urban style driving
-    traj = root / "cycle.csv"
-    np.savetxt(traj, np.column_stack([t["t"], t["n_eng"], t["tq_dem"]]), delimiter=",",
+    from dyncal_gen.cycles.catalogue import operating_trajectory
+    eudc = operating_trajectory("eudc")            # 400 s at 10 Hz, the shipped C-segment car
+    traj = root / "eudc.csv"
+    np.savetxt(traj, np.column_stack([eudc.time_s, eudc.n_eng, eudc.tq_dem]), delimiter=",",
                header="t,n_eng,tq_dem", comments="")
+    t = ex.demo_trajectory(2000, seed=3)          # wider speed / torque span than the EUDC
     short = root / "short.csv"
     np.savetxt(short, np.column_stack([t["t"], t["n_eng"], t["tq_dem"]])[:200], delimiter=",",
                header="t,n_eng,tq_dem", comments="")
@@ -63,10 +65,11 @@ def test_c_equals_bit_exact_model_on_100000_vectors_per_element(full_run):
         assert w["bit_exact"], name
 
 
-def test_fixed_vs_float_error_within_half_percent_on_the_trajectory(full_run):
+def test_fixed_vs_float_error_within_half_percent_over_the_eudc(full_run):
     _, res = full_run
     assert set(res["trajectory"]) == set(res["outputs"])
     for name, o in res["trajectory"].items():
+        assert o["vectors"] == 4001
         assert o["bit_exact"]
         assert o["max_error_percent_of_range"] <= 0.5, (name, o)
         assert o["max_abs_error"] > 0.0          # quantisation is real, not a float in disguise
