@@ -202,3 +202,19 @@ def test_casadi_rebuilds_narx_and_ssnn_from_the_exposed_weights(narx, ssnn, plan
         yc.append(ssnn.output(xs))
     ref = ssnn.simulate(e.u, e.y[0])
     assert np.max(np.abs(np.array(yc) - ref) / np.maximum(np.abs(ref), 1.0)) < 1e-9
+
+
+def test_ssnn_direct_follows_a_plant_with_feed_through():
+    # y(t) reacts to u(t) in the same sample: only the feed-through SSNN can follow its steps.
+    rng = np.random.default_rng(5)
+    from dyncal_gen.identify.synthetic import aprbs
+    u = aprbs(900, 1, rng, 2, 15)
+    x = np.zeros(900)
+    for t in range(1, 900):
+        x[t] = 0.8 * x[t - 1] + 0.2 * u[t - 1, 0]
+    y = np.tanh(1.5 * (u[:, 0] + x))
+    tr, va = Experiment(u[:600], y[:600]), Experiment(u[600:], y[600:])
+    fits = {d: evaluate(SsnnModel(SsnnSettings(n_states=2, direct=d, epochs=25, warm_start_epochs=15)).fit(tr), va)
+            ["fit_percent"] for d in (False, True)}
+    # Measured: 95.2 % with feed-through, 70.3 % without.
+    assert fits[True] > 85.0 and fits[True] > fits[False] + 20.0

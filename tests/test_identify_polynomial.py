@@ -68,3 +68,14 @@ def test_one_step_prediction_uses_the_measured_output():
     y_bad[100] += 1.0
     diff = np.abs(m.predict(e.u, y_bad) - yp) > 1e-12
     assert np.flatnonzero(diff).tolist() == [101, 102]
+
+
+def test_feed_through_term_needs_input_delay_start_0():
+    rng = np.random.default_rng(3)
+    u = rng.uniform(-1, 1, (400, 1))
+    y = np.zeros(400)
+    for t in range(1, 400):
+        y[t] = 0.6 * y[t - 1] + 0.5 * u[t, 0] + 0.2 * u[t - 1, 0] ** 2
+    m = PolynomialNarx(PolynomialSettings(input_delays=2, output_delays=1, input_delay_start=0,
+                                          normalisation="none")).fit((u, y))
+    assert sorted(m.term_names()) == ["u1(t)", "u1(t-1)^2", "y(t-1)"]

@@ -161,7 +161,8 @@ class NnarxModel(DynamicModel):
     def regressor_names(self) -> list[str]:
         """Names of the network inputs in order, e.g. ``['m_inj(t-1)', ..., 'tq_brk(t-1)']``."""
         s = self.settings
-        names = [f"{n}(t-{s.input_delay_start + i})" for n in self.input_names for i in range(s.input_delays)]
+        lag = ["t" if k == 0 else f"t-{k}" for k in range(s.input_delay_start, s.input_delay_start + s.input_delays)]
+        names = [f"{n}({k})" for n in self.input_names for k in lag]
         return names + [f"{self.output_name}(t-{1 + i})" for i in range(s.output_delays)]
 
     def network(self) -> dict:

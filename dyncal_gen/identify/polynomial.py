@@ -285,6 +285,10 @@ class PolynomialNarx(DynamicModel):
         self.err = [float(e) for e in d.get("err", [])]
 
 
+def _lag(k: int) -> str:
+    return "t" if k == 0 else f"t-{k}"
+
+
 def _term_name(term: tuple, input_names, output_name) -> str:
     if not term:
         return "1"
@@ -292,5 +296,5 @@ def _term_name(term: tuple, input_names, output_name) -> str:
     for (kind, j, lag), grp in itertools.groupby(term):
         name = input_names[j] if kind == "u" else output_name
         p = len(list(grp))
-        parts.append(f"{name}(t-{lag})" + (f"^{p}" if p > 1 else ""))
+        parts.append(f"{name}({_lag(lag)})" + (f"^{p}" if p > 1 else ""))
     return "*".join(parts)
