@@ -35,7 +35,7 @@ def test_hw_recovers_the_poles_within_5_percent(fitted):
 def test_hw_free_run_fit_above_95_percent(fitted):
     model, val = fitted
     s = evaluate(model, val)
-    # Measured: 98.7 % (the 1 % output noise alone caps it near 99 %).
+    # Measured: 98.9 % (the 1 % output noise alone caps it near 99 %).
     assert s["fit_percent"] > 95.0
     assert model.n_params == 2 * (1 + 3 * 10) + 2 * (2 + 2) + 10 + 10
 
