@@ -38,8 +38,11 @@ LIMIT_TOL = 0.01
 """Relative tolerance of the verified limits (measurement on the engine vs the limit)."""
 INFEASIBLE_TOL = 5e-3
 """Emission slack (log or relative units) above which a limit counts as not met."""
-FAIL_FAST_TOL = 0.2
-"""Slack on the first solve above which the run stops at once (a limit missed by over ~20 %)."""
+FAIL_FAST_TOL = float(np.log(2.0))
+"""Slack on the first solve above which the run stops at once: the models say the limit is
+missed by more than a factor of two, beyond what the corrections from the engine can rescue."""
+MEASURED_FAIL_TOL = 0.10
+"""After the last round, a limit the engine misses by more than this (relative) is an error."""
 CORRECTION_BANDWIDTH = 0.3
 """Gaussian distance (normalised units) over which measurements inform a cell's correction."""
 CORRECTION_RIDGE = 0.05
@@ -190,6 +193,7 @@ def calibrate(fmu, engine: str, settings: StaticSettings, progress=None) -> Stat
                 dx = sol.x[i, ok].copy()
                 dx[:, 0] += 0.2
                 slopes[i, ok] = np.maximum((lm.models["tq_brk"](dx) - lm.models["tq_brk"](sol.x[i, ok])) / 0.2, 1.0)
+        t_verify = time.perf_counter()
         xc, meas, reached = verify_cells(fmu, speeds, torques, sol.x, slopes, b.m_inj[1],
                                          settings.torque_tolerance_nm, settings.doe)
         missed = feasible & ~reached
@@ -204,21 +208,28 @@ def calibrate(fmu, engine: str, settings: StaticSettings, progress=None) -> Stat
                                {k: np.concatenate([seen[i].outputs[k], meas[k][i, ok]]) for k in RESPONSES},
                                np.zeros(len(seen[i].inputs) + int(ok.sum())))
         history.append((xc.copy(), {k: v.copy() for k, v in meas.items()}, feasible.copy()))
+        t_corr = time.perf_counter()
         corr = local_corrections(models, lines, seen, xc, meas, feasible)
+        t_end = time.perf_counter()
         x0 = np.where(feasible[..., None], xc, x0)
         rounds.append({"round": rnd + 1, "ipopt_status": sol.status, "ipopt_iterations": sol.iterations,
                        "max_abs_torque_correction_nm": round(float(np.abs(corr.offset["tq_brk"][feasible]).max()), 3),
                        "max_abs_log_nox_correction": round(float(np.abs(corr.offset["log_nox"][feasible]).max()), 4)})
         checks = verified_limits(meas, feasible, limited, weights, settings)
         rounds[-1]["limits_met_on_engine"] = all(c["met"] for c in checks.values())
-        rounds[-1]["seconds"] = round(time.perf_counter() - t_round, 3)
+        rounds[-1]["seconds"] = {"optimise": round(t_verify - t_round, 3), "verify": round(t_corr - t_verify, 3),
+                                 "corrections": round(t_end - t_corr, 3)}
         say(f"round {rnd + 1}: IPOPT {sol.status} ({sol.iterations} it), {int(feasible.sum())} cells verified, "
             f"limits {'met' if rounds[-1]['limits_met_on_engine'] else 'not yet met'} on the engine")
         if rnd + 1 >= MIN_ROUNDS and rounds[-1]["limits_met_on_engine"]:
             break
 
     xc, meas, replaced = best_measured(history, feasible, limited, settings)
+    repaired = _repair(fmu, speeds, torques, xc, meas, slopes, feasible, limited, settings)
+    if repaired:
+        say(f"on-engine search at {len(repaired)} cells that still missed a limit")
     checks = verified_limits(meas, feasible, limited, weights, settings)
+    _measured_errors(checks, meas, feasible & limited, settings, speeds, torques)
     x_final = np.where(feasible[..., None], xc, np.nan)
     values = {a: fill_infeasible(x_final[..., k], feasible) for k, a in enumerate(ACTUATORS)}
     values["m_inj"] = np.where(reason == "below motoring", 0.0, values["m_inj"])  # fuel cut
@@ -227,6 +238,7 @@ def calibrate(fmu, engine: str, settings: StaticSettings, progress=None) -> Stat
     verified = _verification(meas, feasible, weights, torques, xc, settings)
     verified["limits"] = checks
     verified["cells_from_earlier_rounds"] = [[int(i), int(j)] for i, j in replaced]
+    verified["cells_searched_on_engine"] = [[int(i), int(j)] for i, j in repaired]
     tag = VARIANT_TAGS[settings.variant]
     report = {
         "engine": str(engine), "variant": settings.variant, "grid": [ns, nt], "cycle": settings.cycle,
@@ -250,6 +262,60 @@ def calibrate(fmu, engine: str, settings: StaticSettings, progress=None) -> Stat
     }
     maps = make_maps(values, speeds, torques, settings, tag, report)
     return StaticResult(maps, f"static_{tag}", report)
+
+
+def _repair(fmu, speeds, torques, xc, meas, slopes, feasible, limited, settings: StaticSettings) -> list:
+    """Compass search on the engine at the cells whose best measurement still misses a limit.
+
+    Updates ``xc`` and ``meas`` in place where the search found a better setting that meets the
+    torque; returns the cells searched.
+    """
+    from .verify import repair_cells
+
+    cells = [(int(i), int(j)) for i, j in zip(*np.nonzero(feasible))
+             if not _cell_ok(meas, i, j, limited[i, j], settings)]
+    if not cells:
+        return []
+    pointwise = settings.variant == "pointwise"
+    limits = {(i, j): {"nox": settings.nox_limit if pointwise and limited[i, j] else None,
+                       "pm": settings.pm_limit if pointwise and limited[i, j] else None,
+                       "lambda": settings.lambda_min} for i, j in cells}
+    b = settings.bounds.as_dict()
+    lo = np.array([b[a][0] for a in ACTUATORS])
+    hi = np.array([b[a][1] for a in ACTUATORS])
+    x_all = np.where(feasible[..., None], xc, np.nan)
+    found = repair_cells(fmu, speeds, torques, cells, x_all, slopes, limits, lo, hi, b["m_inj"][1],
+                         settings.torque_tolerance_nm, settings.doe)
+    for (i, j), (xs, y, met, pen) in found.items():
+        if met:
+            xc[i, j] = xs
+            for k in meas:
+                meas[k][i, j] = y[k]
+    return cells
+
+
+def _measured_errors(checks: dict, meas: dict, cells, settings: StaticSettings, speeds, torques) -> None:
+    """Raise UserInputError if the engine misses an emission limit by more than MEASURED_FAIL_TOL."""
+    opts = {"nox": "--nox-limit", "pm": "--pm-limit"}
+    for name, c in checks.items():
+        if name.startswith("smoke") or c["value"] <= c["limit"] * (1 + MEASURED_FAIL_TOL):
+            continue
+        what = name.split("_")[0]
+        over = c["value"] - c["limit"]
+        unit = "ppm" if what == "nox" else "g/h"
+        if "cycle_mean" in name:
+            raise UserInputError(
+                f"cycle mean {what.upper()} limit {c['limit']:g} {unit} not met on the engine: the maps give "
+                f"{c['value']:.4g} {unit} on the {settings.cycle} cells (over by {over:.3g} {unit})",
+                source=opts[what])
+        key = "nox_true" if what == "nox" else "pm"
+        vals = np.where(cells, meas[key], -np.inf)
+        i, j = np.unravel_index(np.argmax(vals), vals.shape)
+        n_bad = int((vals > c["limit"] * (1 + MEASURED_FAIL_TOL)).sum())
+        raise UserInputError(
+            f"point-wise {what.upper() if what == 'pm' else 'NOx'} limit {c['limit']:g} {unit} not met on the "
+            f"engine at {n_bad} cells (worst {speeds[i]:.0f} rpm / {torques[j]:.1f} Nm: {c['value']:.4g} {unit}, "
+            f"over by {over:.3g} {unit})", source=opts[what])
 
 
 def _cell_ok(meas: dict, i: int, j: int, limited: bool, settings: StaticSettings) -> bool:
