@@ -22,6 +22,7 @@ import tempfile
 import time
 from pathlib import Path
 
+from dyncal_gen.errors import UserInputError
 from dyncal_gen.identify import evaluate, load_csv, make_model
 from dyncal_gen.identify.threads import limit_threads
 
@@ -73,11 +74,18 @@ def main() -> None:
                 o = dict(opts, seed=seed) if kind in ("narx", "ssnn") else opts
                 m = make_model(kind, o)
                 t = time.perf_counter()
-                m.fit(tr, va)
-                spent += time.perf_counter() - t
+                try:
+                    m.fit(tr, va)
+                except UserInputError as exc:  # e.g. an unstable free run: report it, go on
+                    print(f"{out:<9} {label:<11} {'':>6} {time.perf_counter() - t:>8.1f}   {exc}")
+                    continue
+                finally:
+                    spent += time.perf_counter() - t
                 s = evaluate(m, va, skip=5)
                 if best is None or s["fit_percent"] > best[1]["fit_percent"]:
                     best = (m, s)
+            if best is None:
+                continue
             m, s = best
             summary[(out, label)] = s
             print(f"{out:<9} {label:<11} {m.n_params:>6} {spent:>8.1f} {100 * s['r2']:>7.2f} "

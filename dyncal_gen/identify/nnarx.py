@@ -168,13 +168,17 @@ class NnarxModel(DynamicModel):
     def network(self) -> dict:
         """Everything needed to rebuild the forward pass elsewhere (e.g. CasADi).
 
-        Returns ``{"regressors", "layers": [{"W", "b", "activation"}], "u_scaling", "y_scaling"}``
+        Returns ``{"regressors", "input_lags", "output_lags", "layers": [{"W", "b", "activation"}],
+        "u_scaling", "y_scaling"}``
         with numpy float64 arrays; activations are ``tanh`` for hidden layers and
         ``linear`` for the output layer.
         """
         layers = unpack(self.theta, self._shapes(len(self.input_names)))
         acts = ["tanh"] * (len(layers) - 1) + ["linear"]
+        s = self.settings
         return {"regressors": self.regressor_names(),
+                "input_lags": list(range(s.input_delay_start, s.input_delay_start + s.input_delays)),
+                "output_lags": list(range(1, s.output_delays + 1)),
                 "layers": [{"W": W.copy(), "b": b.copy(), "activation": a} for (W, b), a in zip(layers, acts)],
                 "u_scaling": self.u_scaling, "y_scaling": self.y_scaling}
 

@@ -232,7 +232,7 @@ class SsnnModel(DynamicModel):
             ``W`` (list of n arrays l x (1 + n_u), columns ``[x_1, u_1..u_m]``),
             ``b`` (list of n arrays or None), ``C`` (list of n arrays of l),
             ``inputs``, ``output``, ``u_scaling``, ``y_scaling`` (states are in
-            normalised output units).
+            normalised output units) and ``direct`` (True: the update takes u(t+1)).
         """
         W, b, C = self._unpack(self.theta, len(self.input_names))
         n, l = C.shape
@@ -240,6 +240,7 @@ class SsnnModel(DynamicModel):
                 "W": [W[i * l:(i + 1) * l].copy() for i in range(n)],
                 "b": [b[i * l:(i + 1) * l].copy() for i in range(n)] if self.settings.bias else None,
                 "C": [C[i].copy() for i in range(n)], "inputs": list(self.input_names),
+                "direct": bool(self.settings.direct),
                 "output": self.output_name, "u_scaling": self.u_scaling, "y_scaling": self.y_scaling}
 
     def step(self, x, u) -> np.ndarray:
