@@ -3,14 +3,18 @@
 
 1. Speed x torque grid over the engine envelope (speed idle..rated; torque from the lowest
    motoring torque to the highest smoke-limited full-load torque).
-2. A scrambled Sobol steady-state DoE per speed line on the settled FMU, cubic response models.
+2. A scrambled Sobol steady-state DoE per speed line on the settled FMU, polynomial response
+   models (:mod:`.models`).
 3. One NLP over all cells (:mod:`.optimise`): minimum fuel at the cell's torque under the
    variant's emission limits, with a smoothness penalty.
-4. Verification on the settled FMU with the fuel corrected by secant to meet the torque; the
-   measured-minus-modelled residuals correct the models at each cell and the NLP is solved
-   again (a few rounds), so the final maps meet their limits on the engine, not only on the
-   models.
-5. Cells no setting reaches (above smoke-limited full load, below motoring) are marked, filled
+4. Verification on the settled FMU with the fuel corrected by secant to meet the torque
+   (:mod:`.verify`). The measured-minus-modelled residuals near each cell give it a first-order
+   correction (value and slope) and the NLP is solved again inside a shrinking trust region,
+   three or four rounds, so the maps meet their limits on the engine, not only on the models.
+5. Safeguards an engineer applies before releasing a map: a cell whose last setting missed a
+   limit on the engine takes its best earlier setting that met it; a cell that never met it
+   gets a short multi-start compass search on the engine itself.
+6. Cells no setting reaches (above smoke-limited full load, below motoring) are marked, filled
    from their neighbours (:func:`.grid.fill_infeasible`) and listed.
 """
 
@@ -27,7 +31,7 @@ from ..errors import UserInputError
 from ..signals import ACTUATORS
 from .doe import RESPONSES, LineData, run_doe
 from .grid import fill_infeasible, residence_weights
-from .models import RESPONSE_MODELS, _usable, fit_line, fit_summary, transform
+from .models import RESPONSE_MODELS, fit_line, fit_summary, transform, usable_points
 from .optimise import SLACK_TOL, Corrections, initial_guess, optimise_grid
 from .settings import DEFAULT_SPEEDS, ENGINE_SPEEDS, StaticSettings
 from .verify import verify_cells
@@ -374,7 +378,7 @@ def local_corrections(models, lines, seen, xc, meas, feasible, bandwidth: float 
         outs = {k: np.concatenate([lines[i].outputs[k], seen[i].outputs[k]]) for k in RESPONSES}
         zs = (xs - p.center) / p.half_span
         for name, (out, _) in RESPONSE_MODELS.items():
-            use = _usable(name, xs, outs)
+            use = usable_points(name, xs, outs)
             r_all = transform(name, outs[out][use]) - lm.models[name](xs[use])
             z_all = zs[use]
             for j in np.flatnonzero(feasible[i]):

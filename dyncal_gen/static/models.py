@@ -132,7 +132,8 @@ class LineModels:
         return {k: m(x) for k, m in self.models.items()}
 
 
-def _usable(name: str, inputs: np.ndarray, outputs: dict) -> np.ndarray:
+def usable_points(name: str, inputs: np.ndarray, outputs: dict) -> np.ndarray:
+    """Points that enter the fit of response ``name`` (lean; emissions also need some fuel)."""
     lean = outputs["lambda_o"] >= 1.0
     return lean & (inputs[:, 0] >= MIN_FUEL_FOR_EMISSIONS) if name.startswith("log_") else lean
 
@@ -149,8 +150,7 @@ def choose_degree(points: int, highest: int = 3) -> int:
     return 1
 
 
-def fit_line(line: LineData, bounds: Bounds, degree: int | None = None, extra: LineData | None = None,
-             extra_weight: float = 3.0, fit: dict | None = None) -> LineModels:
+def fit_line(line: LineData, bounds: Bounds, degree: int | None = None) -> LineModels:
     """Fit every response of :data:`RESPONSE_MODELS` on one speed line.
 
     Parameters
@@ -161,29 +161,16 @@ def fit_line(line: LineData, bounds: Bounds, degree: int | None = None, extra: L
         Normalisation of the actuators.
     degree : int, optional
         Polynomial degree (default: :func:`choose_degree` of the usable points, per response).
-    extra : LineData, optional
-        Verification points measured at the map's own settings; they enter the fit with
-        ``extra_weight`` so the models sharpen where the optimum lies (as an engineer adds
-        validation points to a DoE and refits).
-    fit : dict, optional
-        Fit quality to keep (the DoE-only cross-validation) instead of computing it.
     """
     models, quality = {}, {}
     for name, (out, _) in RESPONSE_MODELS.items():
-        use = _usable(name, line.inputs, line.outputs)
+        use = usable_points(name, line.inputs, line.outputs)
         x, y = line.inputs[use], transform(name, line.outputs[out][use])
         deg = choose_degree(len(y)) if degree is None else degree
-        w = np.ones(len(y))
-        if extra is not None and len(extra.inputs):
-            use_e = _usable(name, extra.inputs, extra.outputs)
-            x = np.vstack([x, extra.inputs[use_e]])
-            y = np.concatenate([y, transform(name, extra.outputs[out][use_e])])
-            w = np.concatenate([w, np.full(int(use_e.sum()), extra_weight)])
-        models[name] = fit_polynomial(x, y, bounds, deg, weights=w)
-        if fit is None:
-            rmse, r2 = _cross_validate(x, y, bounds, deg)
-            quality[name] = {"rmse": rmse, "r2_percent": r2, "points": int(use.sum()), "degree": deg}
-    return LineModels(line.n_eng, models, fit if fit is not None else quality)
+        models[name] = fit_polynomial(x, y, bounds, deg)
+        rmse, r2 = _cross_validate(x, y, bounds, deg)
+        quality[name] = {"rmse": rmse, "r2_percent": r2, "points": int(use.sum()), "degree": deg}
+    return LineModels(line.n_eng, models, quality)
 
 
 def fit_summary(lines: list[LineModels]) -> dict:
