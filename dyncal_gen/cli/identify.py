@@ -130,7 +130,7 @@ def _load(args, inputs, output):
     return train, val
 
 
-def _search_spec(kind: str, args, opts: dict) -> idsearch.SearchSpec:
+def _search_spec(kind: str, opts: dict) -> idsearch.SearchSpec:
     kw = {"structure": kind}
     if kind == "narx":
         for opt in ("input_delays", "output_delays", "epochs"):
@@ -159,7 +159,7 @@ def _fit_one(kind: str, args, train, val) -> dict:
     opts = _options_for(kind, args, explicit=args.model != "auto")
     t0 = time.perf_counter()
     if args.search and kind in idsearch.SEARCHABLE:
-        spec = _search_spec(kind, args, opts)
+        spec = _search_spec(kind, opts)
         res = idsearch.random_search(spec, train, val, args.search, seed=args.seed)
         model = registry.model_from_dict(res["best"]["model"])
         info = {"trials": len(res["trials"]), "best_trial_seed": res["best"]["trial_seed"],
