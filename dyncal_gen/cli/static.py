@@ -73,8 +73,11 @@ def run(args) -> int:
         raise UserInputError("exists and is not a folder", source=str(out))
     operating_trajectory(settings.cycle)  # refuse an unknown cycle before any engine time is spent
     progress = (lambda m: print(m, file=sys.stderr)) if args.json else print
+    from ..engine import load_engine
+
+    engine = load_engine(args.engine).name  # a TOML path gets its engine's name (speed envelope)
     fmu = cached_fmu(args.engine)
-    summary = run_static(fmu, args.engine, settings, out, closed_loop=not args.no_closed_loop,
+    summary = run_static(fmu, engine, settings, out, closed_loop=not args.no_closed_loop,
                          progress=progress)
     summary["seconds"] = round(time.perf_counter() - t0, 3)
     if args.json:

@@ -224,7 +224,7 @@ def calibrate(fmu, engine: str, settings: StaticSettings, progress=None) -> Stat
         rounds[-1]["seconds"] = {"optimise": round(t_verify - t_round, 3), "verify": round(t_corr - t_verify, 3),
                                  "corrections": round(t_end - t_corr, 3)}
         say(f"round {rnd + 1}: IPOPT {sol.status} ({sol.iterations} it), {int(feasible.sum())} cells verified, "
-            f"limits {'met' if rounds[-1]['limits_met_on_engine'] else 'not yet met'} on the engine")
+            f"limits on the engine: {'all met' if rounds[-1]['limits_met_on_engine'] else 'not all met yet'}")
         if rnd + 1 >= MIN_ROUNDS and rounds[-1]["limits_met_on_engine"]:
             break
 
