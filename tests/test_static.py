@@ -178,13 +178,21 @@ def test_same_inputs_same_maps(cli, pointwise, tmp_path):
     (("--nox-limit", "-3"), "--nox-limit"),
     (("--engine", "no-such-engine"), "no-such-engine"),
 ])
-def test_bad_input_exits_2_with_one_line(cli, tmp_path, args, needle):
+def test_bad_input_exits_2_with_one_line(capsys, tmp_path, args, needle):
+    from dyncal_gen.cli import main
+
     out = tmp_path / "maps"
-    proc = cli("static", *args, "-o", str(out))
-    assert proc.returncode == 2
-    lines = proc.stderr.strip().splitlines()
-    assert len(lines) == 1 and needle in lines[0] and "Traceback" not in proc.stderr
+    rc = main(["static", *args, "-o", str(out)])
+    err = capsys.readouterr().err
+    assert rc == 2
+    lines = err.strip().splitlines()
+    assert len(lines) == 1 and needle in lines[0] and "Traceback" not in err
     assert not out.exists()
+
+
+def test_bad_input_from_the_shell(cli, tmp_path):
+    proc = cli("static", "--grid", "16by16", "-o", str(tmp_path / "maps"))
+    assert proc.returncode == 2 and proc.stderr.count("\n") == 1 and "Traceback" not in proc.stderr
 
 
 @pytest.mark.parametrize("variant, limit, needle", [
