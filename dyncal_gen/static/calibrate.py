@@ -233,7 +233,9 @@ def calibrate(fmu, engine: str, settings: StaticSettings, progress=None) -> Stat
     if repaired:
         say(f"on-engine search at {len(repaired)} cells that still missed a limit")
     checks = verified_limits(meas, feasible, limited, weights, settings)
-    _measured_errors(checks, meas, feasible & limited, settings, speeds, torques)
+    missed = _measured_errors(checks, meas, feasible & limited, settings, speeds, torques)
+    for m in missed:
+        say(f"warning: {m['limit']} missed at cell {m['cell']} ({m['value']:g}); limit relaxed there")
     x_final = np.where(feasible[..., None], xc, np.nan)
     values = {a: fill_infeasible(x_final[..., k], feasible) for k, a in enumerate(ACTUATORS)}
     values["m_inj"] = np.where(reason == "below motoring", 0.0, values["m_inj"])  # fuel cut
@@ -243,6 +245,8 @@ def calibrate(fmu, engine: str, settings: StaticSettings, progress=None) -> Stat
     verified["limits"] = checks
     verified["cells_from_earlier_rounds"] = [[int(i), int(j)] for i, j in replaced]
     verified["cells_searched_on_engine"] = [[int(i), int(j)] for i, j in repaired]
+    verified["roughness"] = roughness(values, feasible, settings)
+    verified["limit_relaxed_cells"] = missed
     tag = VARIANT_TAGS[settings.variant]
     report = {
         "engine": str(engine), "variant": settings.variant, "grid": [ns, nt], "cycle": settings.cycle,
@@ -298,28 +302,40 @@ def _repair(fmu, speeds, torques, xc, meas, slopes, feasible, limited, settings:
     return cells
 
 
-def _measured_errors(checks: dict, meas: dict, cells, settings: StaticSettings, speeds, torques) -> None:
-    """Raise UserInputError if the engine misses an emission limit by more than MEASURED_FAIL_TOL."""
+def _measured_errors(checks: dict, meas: dict, cells, settings: StaticSettings, speeds, torques) -> list:
+    """Judge the limits on the engine's measurements at the map cells.
+
+    A cycle total missed by more than MEASURED_FAIL_TOL, or a point-wise limit missed by that
+    much at more than a tenth of the cells it applies to, is an error (the limit is out of the
+    engine's reach); a point-wise limit missed at a few cells only is returned as those cells
+    (a calibration engineer relaxes the limit there and says so).
+    """
     opts = {"nox": "--nox-limit", "pm": "--pm-limit"}
+    missed = []
     for name, c in checks.items():
         if name.startswith("smoke") or c["value"] <= c["limit"] * (1 + MEASURED_FAIL_TOL):
             continue
         what = name.split("_")[0]
         over = c["value"] - c["limit"]
         unit = "ppm" if what == "nox" else "g/h"
+        label = "NOx" if what == "nox" else "PM"
         if "cycle_mean" in name:
             raise UserInputError(
-                f"cycle mean {what.upper()} limit {c['limit']:g} {unit} not met on the engine: the maps give "
+                f"cycle mean {label} limit {c['limit']:g} {unit} not met on the engine: the maps give "
                 f"{c['value']:.4g} {unit} on the {settings.cycle} cells (over by {over:.3g} {unit})",
                 source=opts[what])
         key = "nox_true" if what == "nox" else "pm"
         vals = np.where(cells, meas[key], -np.inf)
+        bad = vals > c["limit"] * (1 + MEASURED_FAIL_TOL)
         i, j = np.unravel_index(np.argmax(vals), vals.shape)
-        n_bad = int((vals > c["limit"] * (1 + MEASURED_FAIL_TOL)).sum())
-        raise UserInputError(
-            f"point-wise {what.upper() if what == 'pm' else 'NOx'} limit {c['limit']:g} {unit} not met on the "
-            f"engine at {n_bad} cells (worst {speeds[i]:.0f} rpm / {torques[j]:.1f} Nm: {c['value']:.4g} {unit}, "
-            f"over by {over:.3g} {unit})", source=opts[what])
+        if bad.sum() > max(1, 0.1 * cells.sum()):
+            raise UserInputError(
+                f"point-wise {label} limit {c['limit']:g} {unit} not met on the engine at {int(bad.sum())} of "
+                f"{int(cells.sum())} cells (worst {speeds[i]:.0f} rpm / {torques[j]:.1f} Nm: {c['value']:.4g} "
+                f"{unit}, over by {over:.3g} {unit})", source=opts[what])
+        missed += [{"cell": [int(a), int(b)], "limit": name, "value": round(float(vals[a, b]), 4)}
+                   for a, b in zip(*np.nonzero(bad))]
+    return missed
 
 
 def _cell_ok(meas: dict, i: int, j: int, limited: bool, settings: StaticSettings) -> bool:
@@ -429,6 +445,24 @@ def verified_limits(meas: dict, feasible, limited, weights, settings: StaticSett
         if mask.any():
             val = float(meas[key][mask].max())
             out[name] = {"limit": lim, "value": round(val, 4), "met": bool(val <= lim * (1 + LIMIT_TOL))}
+    return out
+
+
+def roughness(values: dict, feasible: np.ndarray, settings: StaticSettings) -> dict:
+    """Per air-path/timing map: RMS and largest second difference between optimised cells,
+    as a fraction of the actuator's calibration range (0 for a plane)."""
+    b = settings.bounds.as_dict()
+    out = {}
+    for a in ("soi", "egr_pos", "vgt_pos"):
+        v = values[a] / (b[a][1] - b[a][0])
+        d2 = []
+        for arr, ok in ((v, feasible), (v.T, feasible.T)):
+            dd = arr[:, :-2] - 2 * arr[:, 1:-1] + arr[:, 2:]
+            use = ok[:, :-2] & ok[:, 1:-1] & ok[:, 2:]
+            d2.append(dd[use])
+        d2 = np.concatenate(d2)
+        out[a] = {"rms_second_difference": round(float(np.sqrt(np.mean(d2 ** 2))) if d2.size else 0.0, 5),
+                  "max_abs_second_difference": round(float(np.abs(d2).max()) if d2.size else 0.0, 5)}
     return out
 
 
