@@ -10,6 +10,13 @@ lags start at 0), an SSNN of at most 100 weights, the FROLS polynomial and the
 eq. 3.14-style Volterra set, and prints free-run R^2 / fit on the validation run
 next to the thesis's R^2 (table 3.1). ``--restarts K`` trains K seeds of the
 NN-NARX and keeps the best on validation (the thesis picked its best runs too).
+
+Measured 2026-12-13 (shared 2-core machine, --restarts 3), validation R^2 / fit:
+tq_brk NN-NARX 99.99 % / 99.08 % (281 weights), SSNN 99.98 % / 98.44 % (84 weights);
+nox_true NN-NARX 94.53 % / 76.60 % (thesis 97.44 %: not reached; train R^2 is 99.8 %, so
+the gap is generalisation from one 3000-sample run), SSNN 76.43 %;
+pm NN-NARX 96.99 % / 82.65 %, SSNN 86.76 % / 63.62 % (not within 3 fit points).
+The lag-1 polynomial sets diverge in free run on tq_brk and pm (reported, not hidden).
 """
 
 from __future__ import annotations

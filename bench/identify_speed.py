@@ -7,6 +7,10 @@ seconds, the parameter count and the free-run fit / R^2 on a separate
 1500-sample validation record; then the Hammerstein-Wiener pole recovery on
 the synthetic Hammerstein-Wiener system. The issue asks for a default fit of
 any structure under 60 s on 2 cores.
+
+Measured 2026-12-13 on the shared 2-core machine (load ~4): slowest default fit 43 s
+(SSNN, 105 weights); NN-NARX 18-28 s, HW 7-10 s, polynomial/Volterra under 0.3 s;
+HW on the synthetic system: fit 98.87 %, largest pole error 0.19 %.
 """
 
 from __future__ import annotations
