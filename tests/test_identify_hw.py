@@ -59,3 +59,21 @@ def test_hw_jacobian_matches_finite_differences(fitted):
         d[i] = 1e-6
         fd = (model._forward(model.theta + d, un) - model._forward(model.theta - d, un)) / 2e-6
         assert np.max(np.abs(fd - J[:, i])) < 1e-5 * max(1.0, np.max(np.abs(J[:, i])))
+
+
+def test_flat_ends_hold_the_output_map_beyond_its_breakpoints():
+    train = hammerstein_wiener_system(800, seed=3, noise=0.01)
+    m = HammersteinWiener(HwSettings(units=3, epochs=10, linear_epochs=10, flat_ends=True)).fit(train)
+    b = m.blocks()
+    lo, hi = b["breakpoints"][0], b["breakpoints"][-1]
+    from dyncal_gen.identify.hammerstein_wiener import _pwl
+    z = np.array([lo - 5.0, lo - 1.0, hi + 1.0, hi + 5.0])
+    y, slope, _, _ = _pwl(z, m.zk, np.asarray(b["values"]), flat_ends=True)
+    assert y.tolist() == [b["values"][0]] * 2 + [b["values"][-1]] * 2 and not slope.any()
+    un = m.u_scaling.apply(train.u[:200])
+    _, J = m._forward(m.theta, un, want_jac=True)
+    for i in (0, 5, m.theta.size - 12, m.theta.size - 2):
+        d = np.zeros_like(m.theta)
+        d[i] = 1e-6
+        fd = (m._forward(m.theta + d, un) - m._forward(m.theta - d, un)) / 2e-6
+        assert np.max(np.abs(fd - J[:, i])) < 1e-5 * max(1.0, np.max(np.abs(J[:, i])))

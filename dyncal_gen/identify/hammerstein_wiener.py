@@ -9,6 +9,7 @@ On normalised signals, for inputs ``i = 1..m``::
              F_i(q) = 1 + f_i1 q^-1 + ... + f_i,nf q^-nf,        nf = poles
     z(t)   = sum_i x_i(t)
     y(t)   = g(z(t))   piecewise-linear through (z_k, v_k), linear beyond the ends
+                       (or flat with ``flat_ends``, as the ECU controllers evaluate it)
 
 (``logsig(a) = 1 / (1 + exp(-a))``). A simulation starts at rest: every block
 begins in steady state for its first input sample. The thesis's controllers use
@@ -50,6 +51,9 @@ class HwSettings:
     """Input delay nk of each linear block in samples (the thesis: 1)."""
     breakpoints: int = 10
     """Breakpoints of the piecewise-linear output nonlinearity (the thesis: 10)."""
+    flat_ends: bool = False
+    """Hold the output map's end values beyond its breakpoints (as the generated ECU look-up
+    does) instead of continuing the end segments."""
     epochs: int = 100
     """Joint free-run training iterations."""
     linear_epochs: int = 40
@@ -82,8 +86,16 @@ def _shift(x, m):
     return out
 
 
-def _pwl(z, zk, v):
-    """Piecewise-linear map, its slope, segment index and position within the segment."""
+def _pwl(z, zk, v, flat_ends=False):
+    """Piecewise-linear map, its slope, segment index and position within the segment.
+
+    Beyond the end breakpoints the end segments continue (``flat_ends`` False)
+    or the end values hold (True, as an ECU look-up does).
+    """
+    if flat_ends:
+        zc = np.clip(z, zk[0], zk[-1])
+        y, slope, idx, t = _pwl(zc, zk, v)
+        return y, np.where(zc == z, slope, 0.0), idx, t
     idx = np.clip(np.searchsorted(zk, z) - 1, 0, zk.size - 2)
     h = zk[idx + 1] - zk[idx]
     t = (z - zk[idx]) / h
@@ -155,7 +167,7 @@ class HammersteinWiener(DynamicModel):
                 x, dev, F, gain = self._block(lin[i][0], lin[i][1], w)
                 z += x
                 cache.append((u, sg, w, dev, F, gain))
-            y, slope, idx, t = _pwl(z, self.zk, v)
+            y, slope, idx, t = _pwl(z, self.zk, v, self.settings.flat_ends)
         if not want_jac:
             return y
         s = self.settings
