@@ -219,7 +219,9 @@ def calibrate(fmu, engine: str, settings: StaticSettings, progress=None) -> Stat
         rounds.append({"round": rnd + 1, "ipopt_status": sol.status, "ipopt_iterations": sol.iterations,
                        "max_abs_torque_correction_nm": round(float(np.abs(corr.offset["tq_brk"][feasible]).max()), 3),
                        "max_abs_log_nox_correction": round(float(np.abs(corr.offset["log_nox"][feasible]).max()), 4)})
-        checks = verified_limits(meas, feasible, limited, weights, settings)
+        # judged as the release will be: each cell's best measured setting so far
+        _, best_meas, _ = best_measured(history, feasible, limited, settings)
+        checks = verified_limits(best_meas, feasible, limited, weights, settings)
         rounds[-1]["limits_met_on_engine"] = all(c["met"] for c in checks.values())
         rounds[-1]["seconds"] = {"optimise": round(t_verify - t_round, 3), "verify": round(t_corr - t_verify, 3),
                                  "corrections": round(t_end - t_corr, 3)}
