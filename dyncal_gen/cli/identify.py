@@ -40,6 +40,8 @@ OPTION_SETTINGS = {
     "poles": {"hw": "poles"},
     "delay": {"hw": "delay"},
     "breakpoints": {"hw": "breakpoints"},
+    "flat_ends": {"hw": "flat_ends"},
+    "regularisation": {"narx": "regularisation", "ssnn": "regularisation", "hw": "regularisation"},
     "normalisation": {"polynomial": "normalisation", "narx": "normalisation", "ssnn": "normalisation",
                       "hw": "normalisation"},
 }
@@ -88,6 +90,9 @@ def register(subparsers) -> None:
     p.add_argument("--poles", type=int, help="poles of each linear block (hw)")
     p.add_argument("--delay", type=int, help="input delay of each linear block in samples (hw)")
     p.add_argument("--breakpoints", type=int, help="breakpoints of the output nonlinearity (hw)")
+    p.add_argument("--flat-ends", action="store_const", const=True,
+                   help="hold the HW output map beyond its breakpoints (as the ECU look-up does)")
+    p.add_argument("--regularisation", type=float, help="L2 weight penalty (narx, ssnn, hw; default 1e-6)")
     p.add_argument("--normalisation", choices=iddata.NORMALISATIONS, help="signal normalisation kept in the model")
     p.add_argument("--search", type=int, default=0, metavar="N", help="random structure search with N trials")
     p.add_argument("--seed", type=int, default=0, help="seed of initial weights and of the search")
