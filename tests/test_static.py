@@ -128,10 +128,16 @@ def test_unreachable_cells_are_marked_and_filled(pointwise):
 
 def test_pointwise_limits_on_the_engine(pointwise):
     out, s = pointwise
+    rep = _report(out, s)
     lim = s["verification"]["limits"]
     assert lim["smoke_lambda_min"]["value"] >= 1.2 * 0.99
     assert s["verification"]["max_abs_torque_error_nm"] <= 0.3 + 1e-9
-    assert lim["nox_cell_max_ppm"]["limit"] == 230.0
+    assert lim["nox_cell_max_ppm"]["limit"] == 230.0 and lim["nox_cell_max_ppm"]["met"]
+    # recomputed from the measured cells: the part-load cells meet the NOx limit on the engine
+    cells = np.array(rep["cells"]["feasible"], bool) & np.array(rep["cells"]["limited"], bool)
+    nox = np.array([[np.nan if v is None else v for v in row] for row in rep["cells"]["measured"]["nox_true"]])
+    assert cells.any() and np.nanmax(np.where(cells, nox, np.nan)) <= 230.0 * 1.01
+    assert s["verification"]["limit_relaxed_cells"] == []
 
 
 def test_closed_loop_tracks_torque(pointwise):
@@ -157,6 +163,7 @@ def test_cycle_weighted_meets_its_totals(cycle_weighted):
         total = float(np.sum(np.where(feasible, w * np.nan_to_num(meas), 0.0)))
         assert total == pytest.approx(s["verification"]["limits"][limit_key]["value"], rel=1e-3)
         assert total <= lim * 1.01, (key, total)
+    assert all(c["met"] for c in s["verification"]["limits"].values())
 
 
 def test_same_inputs_same_maps(cli, pointwise, tmp_path):
