@@ -26,19 +26,25 @@ def main() -> None:
     ap.add_argument("--grid", default="16x16")
     ap.add_argument("--cycle", default="eudc")
     ap.add_argument("-o", "--output", default=None, help="keep the maps here (default: a temporary folder)")
+    ap.add_argument("--with-smoke-only", action="store_true",
+                    help="also calibrate with the smoke limit only (NOx limit 4000 ppm): the fuel the limits cost")
     args = ap.parse_args()
     fmu = cached_fmu(args.engine)
     rows = []
     with tempfile.TemporaryDirectory() as tmp:
         base = Path(args.output or tmp)
-        for variant in ("pointwise", "cycle-weighted"):
+        runs = [("pointwise", None), ("cycle-weighted", None)]
+        if args.with_smoke_only:
+            runs.append(("smoke-only", 4000.0))
+        for label, nox in runs:
+            variant = "pointwise" if label == "smoke-only" else label
             t0 = time.perf_counter()
             s = run_static(fmu, args.engine, StaticSettings(grid=parse_grid(args.grid), variant=variant,
-                                                              cycle=args.cycle),
-                           base / variant, progress=lambda m: print("  " + m))
+                                                              cycle=args.cycle, nox_limit_ppm=nox),
+                           base / label, progress=lambda m: print("  " + m))
             secs = time.perf_counter() - t0
-            rows.append((variant, secs, s))
-            print(f"{variant}: {secs:.1f} s ({s['calibration_seconds']:.1f} s calibration), "
+            rows.append((label, secs, s))
+            print(f"{label}: {secs:.1f} s ({s['calibration_seconds']:.1f} s calibration), "
                   f"{s['filled_cells']['count']} filled cells, limits on the engine:")
             for name, c in s["verification"]["limits"].items():
                 print(f"    {name:28s} value {c['value']:9.3f}  limit {c['limit']:8.3f}  "
