@@ -30,11 +30,17 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.signal import lfilter
 
 from ..errors import UserInputError
 from .base import DynamicModel
 from .optim import levenberg_marquardt
+
+
+def lfilter(b, a, x, axis=-1, zi=None):
+    """scipy.signal.lfilter, imported on first use (scipy.signal costs a second at start-up)."""
+    from scipy.signal import lfilter as _lfilter
+
+    return _lfilter(b, a, x, axis=axis) if zi is None else _lfilter(b, a, x, axis=axis, zi=zi)
 
 
 @dataclass(frozen=True)

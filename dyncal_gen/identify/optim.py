@@ -16,7 +16,6 @@ from dataclasses import dataclass, field
 from typing import Callable
 
 import numpy as np
-import scipy.optimize
 
 from ..errors import UserInputError
 
@@ -137,6 +136,8 @@ def lbfgs(residuals: Callable, jacobian: Callable, theta0: np.ndarray, iteration
         hist.append(float(intermediate_result.fun))
         if stop.update(intermediate_result.x):
             raise StopIteration
+
+    import scipy.optimize  # imported here: it costs half a second at CLI start-up
 
     res = scipy.optimize.minimize(fun, theta0, jac=True, method="L-BFGS-B", callback=callback,
                                   options={"maxiter": int(iterations), "maxcor": 20})
