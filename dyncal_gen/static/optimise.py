@@ -182,7 +182,7 @@ def optimise_grid(models: list[LineModels], torques: np.ndarray, feasible: np.nd
         lnox = lm["log_nox"].symbolic(zc) + corr.at("log_nox", i, j, zc)
         lpm = lm["log_pm"].symbolic(zc) + corr.at("log_pm", i, j, zc)
         m_inj = zc[0] * half[0] + center[0]
-        cost += fuel_w[i, j] * m_inj
+        cost += fuel_w[i, j] * (m_inj + settings.pm_weight * ca.exp(lpm))
         g.append((tq - torques[j]) / 100.0)
         lbg.append(0.0)
         ubg.append(0.0)

@@ -101,6 +101,10 @@ class StaticSettings:
     smoothing: float = 1.0
     """Weight of the smoothness penalty (squared second differences of the normalised soi, EGR
     and VGT maps between neighbouring cells) relative to the fuel cost."""
+    pm_weight: float = 0.02
+    """PM in the cost [mg of fuel per g/h of PM at a cell]: a tie-breaker. Fuel is nearly flat
+    along many soi/EGR/VGT directions, and without it point-wise maps (where PM is bounded
+    only by the smoke limit) land anywhere on that plateau, PM and all."""
     seed: int = 0
     """Seed of the scrambled Sobol test plan."""
     torque_tolerance_nm: float = 0.3
