@@ -172,6 +172,9 @@ def calibrate(fmu, engine: str, settings: StaticSettings, progress=None) -> Stat
     reason = np.where(below, "below motoring", np.where(above, "above smoke-limited full load", ""))
     limited = torques[None, :] <= settings.full_load_fraction * full_load[:, None]
     weights = residence_weights(speeds, torques, traj.n_eng, traj.tq_dem)
+    # cells carrying a limit of their own: all part-load cells (pointwise), the part-load cells
+    # the cycle never visits (cycle-weighted)
+    cell_limited = limited if settings.variant == "pointwise" else limited & ~(weights > 0)
 
     corr = Corrections.zero(RESPONSE_MODELS, ns, nt)
     x0 = initial_guess(models, torques, settings)
@@ -220,7 +223,7 @@ def calibrate(fmu, engine: str, settings: StaticSettings, progress=None) -> Stat
                        "max_abs_torque_correction_nm": round(float(np.abs(corr.offset["tq_brk"][feasible]).max()), 3),
                        "max_abs_log_nox_correction": round(float(np.abs(corr.offset["log_nox"][feasible]).max()), 4)})
         # judged as the release will be: each cell's best measured setting so far
-        _, best_meas, _ = best_measured(history, feasible, limited, settings)
+        _, best_meas, _ = best_measured(history, feasible, cell_limited, settings)
         checks = verified_limits(best_meas, feasible, limited, weights, settings)
         rounds[-1]["limits_met_on_engine"] = all(c["met"] for c in checks.values())
         rounds[-1]["seconds"] = {"optimise": round(t_verify - t_round, 3), "verify": round(t_corr - t_verify, 3),
@@ -230,8 +233,8 @@ def calibrate(fmu, engine: str, settings: StaticSettings, progress=None) -> Stat
         if rnd + 1 >= MIN_ROUNDS and rounds[-1]["limits_met_on_engine"]:
             break
 
-    xc, meas, replaced = best_measured(history, feasible, limited, settings)
-    repaired = _repair(fmu, speeds, torques, xc, meas, slopes, feasible, limited, settings)
+    xc, meas, replaced = best_measured(history, feasible, cell_limited, settings)
+    repaired = _repair(fmu, speeds, torques, xc, meas, slopes, feasible, cell_limited, settings)
     if repaired:
         say(f"on-engine search at {len(repaired)} cells that still missed a limit")
     checks = verified_limits(meas, feasible, limited, weights, settings)
@@ -287,7 +290,8 @@ def _repair(fmu, speeds, torques, xc, meas, slopes, feasible, limited, settings:
     if not cells:
         return []
     pointwise = settings.variant == "pointwise"
-    limits = {(i, j): {"nox": settings.nox_limit if pointwise and limited[i, j] else None,
+    nox_cell = settings.nox_limit if pointwise else settings.outside_nox_limit_ppm
+    limits = {(i, j): {"nox": nox_cell if limited[i, j] else None,
                        "pm": settings.pm_limit if pointwise and limited[i, j] else None,
                        "lambda": settings.lambda_min} for i, j in cells}
     b = settings.bounds.as_dict()
@@ -343,9 +347,11 @@ def _measured_errors(checks: dict, meas: dict, cells, settings: StaticSettings, 
 def _cell_ok(meas: dict, i: int, j: int, limited: bool, settings: StaticSettings) -> bool:
     """Does the measured point of cell (i, j) meet the smoke limit and the cell's own limits?"""
     ok = meas["lambda_o"][i, j] >= settings.lambda_min * (1 - LIMIT_TOL)
-    if limited and settings.variant == "pointwise":
-        ok &= meas["nox_true"][i, j] <= settings.nox_limit * (1 + LIMIT_TOL)
-        if settings.pm_limit is not None:
+    pointwise = settings.variant == "pointwise"
+    if limited:
+        nox_cell = settings.nox_limit if pointwise else settings.outside_nox_limit_ppm
+        ok &= meas["nox_true"][i, j] <= nox_cell * (1 + LIMIT_TOL)
+        if pointwise and settings.pm_limit is not None:
             ok &= meas["pm"][i, j] <= settings.pm_limit * (1 + LIMIT_TOL)
     return bool(ok)
 
