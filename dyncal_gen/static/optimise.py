@@ -174,13 +174,18 @@ def optimise_grid(models: list[LineModels], torques: np.ndarray, feasible: np.nd
     outside_lim = np.log(settings.outside_nox_limit_ppm)
     pm_lim = settings.pm_limit
     nox_total, pm_total = 0, 0
+    # one CasADi function per speed line (built once, inlined per cell in C++: fast to build)
+    zs = ca.SX.sym("zs", 4)
+    line_fn = {i: ca.Function(f"line{i}", [zs], [ca.vertcat(*(models[i].models[n].symbolic(zs) for n in
+                                                                 ("tq_brk", "phi", "log_nox", "log_pm")))])
+               for i in sorted({c[0] for c in cells})}
     for k, (i, j) in enumerate(cells):
         zc = z[:, k]
-        lm = models[i].models
-        tq = lm["tq_brk"].symbolic(zc) + corr.at("tq_brk", i, j, zc)
-        phi = lm["phi"].symbolic(zc) + corr.at("phi", i, j, zc)
-        lnox = lm["log_nox"].symbolic(zc) + corr.at("log_nox", i, j, zc)
-        lpm = lm["log_pm"].symbolic(zc) + corr.at("log_pm", i, j, zc)
+        r = line_fn[i](zc)
+        tq = r[0] + corr.at("tq_brk", i, j, zc)
+        phi = r[1] + corr.at("phi", i, j, zc)
+        lnox = r[2] + corr.at("log_nox", i, j, zc)
+        lpm = r[3] + corr.at("log_pm", i, j, zc)
         m_inj = zc[0] * half[0] + center[0]
         cost += fuel_w[i, j] * (m_inj + settings.pm_weight * ca.exp(lpm))
         g.append((tq - torques[j]) / 100.0)
