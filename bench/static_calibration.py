@@ -46,6 +46,9 @@ def main() -> None:
             rows.append((label, secs, s))
             print(f"{label}: {secs:.1f} s ({s['calibration_seconds']:.1f} s calibration), "
                   f"{s['filled_cells']['count']} filled cells, limits on the engine:")
+            fit = s["model_fit"]
+            print("    model fit (5-fold CV R^2 %, worst / mean speed line): " + ", ".join(
+                f"{k} {v['r2_percent_min']:.1f} / {v['r2_percent_mean']:.1f}" for k, v in fit.items()))
             for name, c in s["verification"]["limits"].items():
                 print(f"    {name:28s} value {c['value']:9.3f}  limit {c['limit']:8.3f}  "
                       f"{'met' if c['met'] else 'NOT met'}")
