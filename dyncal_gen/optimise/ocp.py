@@ -57,6 +57,14 @@ class NLP:
         self._f = sym(0)
         self._names: dict = {}
         self._offset = 0
+        self._g_blocks: dict = {}
+        self._g_offset = 0
+        self._hessian_terms: list = []
+        self.structured_hessian = False
+        self.function_options: dict = {}
+        """Options of the generated functions (e.g. JIT compilation with the host gcc)."""
+        """True: the transcription declared every nonlinearity through
+        :meth:`add_hessian_term`, and IPOPT gets that Hessian instead of CasADi's."""
 
     def variable(self, name: str, rows: int, cols: int = 1, lb=-np.inf, ub=np.inf, init=0.0) -> ca.SX:
         """A (rows x cols) block of decision variables."""
@@ -85,9 +93,70 @@ class NLP:
         """lb <= expr <= ub (element-wise; scalars broadcast)."""
         e = ca.vec(expr if isinstance(expr, self.sym) else self.sym(expr))
         n = e.numel()
+        self._g_blocks[name] = (self._g_offset, n)
+        self._g_offset += n
         self._g.append(e)
         self._lbg.append(np.broadcast_to(np.asarray(lb, float).reshape(-1, order="F") if np.ndim(lb) else lb, (n,)))
         self._ubg.append(np.broadcast_to(np.asarray(ub, float).reshape(-1, order="F") if np.ndim(ub) else ub, (n,)))
+
+    def add_hessian_term(self, block: str, R, f_small: ca.Function) -> None:
+        """Declare constraints ``block`` = ``y - f_small(R[:, t])`` (one per column of ``R``), with
+        ``R`` affine in the decision variables: their Lagrangian Hessian is
+        ``-sum_t lam_t A_t' H_f(r_t) A_t``, assembled from the small function's own Hessian."""
+        self._hessian_terms.append((block, R, f_small))
+
+    def _hessian_function(self, x) -> ca.Function:
+        """Upper-triangular Lagrangian Hessian from the declared terms (all else linear)."""
+        import scipy.sparse as sps
+
+        lam_f = self.sym.sym("lam_f")
+        lam_g = self.sym.sym("lam_g", self._g_offset)
+        p = self.sym.sym("p", 0)
+        rows, cols, parts, n_local = [], [], [], 0
+        locals_ = []
+        for block, R, f_small in self._hessian_terms:
+            n_r, M = R.shape
+            # R = A x + c: each regressor is one scaled decision variable or a constant
+            A = ca.Function("A", [x], [ca.jacobian(ca.vec(R), x)])(np.zeros(x.numel()))
+            A = _dm_to_scipy(A)
+            var = np.full(n_r * M, -1)
+            coef = np.zeros(n_r * M)
+            Acsr = A.tocsr()
+            for k in range(n_r * M):
+                lo, hi = Acsr.indptr[k], Acsr.indptr[k + 1]
+                if hi - lo > 1:
+                    raise ValueError("structured Hessian: a regressor mixes several variables")
+                if hi > lo:
+                    var[k], coef[k] = Acsr.indices[lo], Acsr.data[lo]
+            r = ca.SX.sym("r", n_r)
+            lam = ca.SX.sym("lam")
+            Hs = ca.hessian(f_small(r), r)[0]
+            iu = [(i, j) for j in range(n_r) for i in range(j + 1)]
+            hf = ca.Function("hf", [r, lam], [ca.vertcat(*[-lam * Hs[i, j] for i, j in iu])])
+            off, n = self._g_blocks[block]
+            if n != M:
+                raise ValueError(f"structured Hessian: block {block} has {n} rows for {M} regressor columns")
+            HF = hf.map(M)(R, ca.reshape(lam_g[off:off + n], 1, n))
+            parts.append(ca.vec(HF))
+            I = np.array([i for i, _ in iu])
+            J = np.array([j for _, j in iu])
+            k_i = (np.arange(M)[:, None] * n_r + I[None, :]).ravel()     # regressor index of each entry
+            k_j = (np.arange(M)[:, None] * n_r + J[None, :]).ravel()
+            gi, gj = var[k_i], var[k_j]
+            keep = (gi >= 0) & (gj >= 0)
+            local = n_local + np.arange(M * len(iu))
+            rows.extend(zip(np.minimum(gi, gj)[keep].tolist(), np.maximum(gi, gj)[keep].tolist()))
+            cols.extend(local[keep].tolist())
+            locals_.extend((coef[k_i] * coef[k_j])[keep].tolist())
+            n_local += M * len(iu)
+        entries = sorted(set(rows), key=lambda rc: (rc[1], rc[0]))   # column-major, as CasADi stores
+        index = {rc: k for k, rc in enumerate(entries)}
+        P = sps.csr_matrix((locals_, ([index[rc] for rc in rows], cols)), shape=(len(entries), n_local))
+        nz = ca.mtimes(_scipy_to_dm(P), ca.vertcat(*parts))
+        sp = ca.Sparsity.triplet(x.numel(), x.numel(), [rc[0] for rc in entries], [rc[1] for rc in entries])
+        H = self.sym(sp, nz)
+        return ca.Function("hess_lag", [x, p, lam_f, lam_g], [H],
+                           ["x", "p", "lam_f", "lam_g"], ["triu_hess_gamma_x_x"], self.function_options)
 
     def minimise(self, f) -> None:
         self._f = f if isinstance(f, self.sym) else self.sym(f)
@@ -113,6 +182,9 @@ class NLP:
             opts["ipopt"].update(warm_start_init_point="yes", warm_start_bound_push=1e-6,
                                  warm_start_mult_bound_push=1e-6, mu_init=1e-4)
             args.update(x0=warm.x, lam_g0=warm.lam_g, lam_x0=warm.lam_x)
+        opts.update(self.function_options)
+        if self.structured_hessian:
+            opts["hess_lag"] = self._hessian_function(x)
         solver = ca.nlpsol("ocp", "ipopt", {"x": x, "f": self._f, "g": g}, opts)
         t0 = time.perf_counter()
         res = solver(**args)
@@ -121,6 +193,31 @@ class NLP:
         return NLPResult(bool(st.get("success", False)), str(st.get("return_status", "unknown")), seconds,
                          int(st.get("iter_count", -1)), np.ravel(np.asarray(res["x"])), float(res["f"]),
                          np.ravel(np.asarray(res["lam_g"])), np.ravel(np.asarray(res["lam_x"])))
+
+
+def jit_options() -> dict:
+    """Compile the NLP's functions with the host C compiler when there is one: the MX virtual
+    machine costs ~7x more per Hessian evaluation than the compiled code."""
+    import shutil
+
+    if shutil.which("gcc") is None:
+        return {}
+    return {"jit": True, "compiler": "shell", "jit_options": {"flags": ["-O1"], "compiler": "gcc"}}
+
+
+def _dm_to_scipy(m):
+    import scipy.sparse as sps
+
+    m = ca.DM(m)
+    sp = m.sparsity()
+    colind, row = np.asarray(sp.colind()), np.asarray(sp.row())
+    return sps.csc_matrix((np.asarray(m.nonzeros()), row, colind), shape=m.shape)
+
+
+def _scipy_to_dm(a):
+    a = a.tocsc()
+    sp = ca.Sparsity(a.shape[0], a.shape[1], a.indptr.tolist(), a.indices.tolist())
+    return ca.DM(sp, a.data.tolist())
 
 
 @dataclass(frozen=True)
@@ -178,8 +275,10 @@ def _io_output(tr: Transcription, name: str, model: IOModel, y_init, guess) -> c
     hist = ((np.asarray(y_init, float)[:start] - model.y_offset) / model.y_scale).reshape(1, start)
     yn = ca.horzcat(ca.DM(hist), yv)
     R = ca.vertcat(*[_lagged(un[j] if kind == "u" else yn, lag, start, N) for kind, j, lag in model.regressors])
-    if model.layers is None:
+    if model.layers is None or tr.nlp.structured_hessian:
         tr.nlp.constrain(f"model_{name}", yv - model.f.map(N - start)(R), 0.0, 0.0)
+        if tr.nlp.structured_hessian:
+            tr.nlp.add_hessian_term(f"model_{name}", R, model.f)
     else:
         _lifted_network(tr.nlp, name, model.layers, R, yv)
     tr.output_blocks[name] = block
@@ -220,9 +319,16 @@ def _ss_output(tr: Transcription, name: str, model: StateModel, y0: float, guess
 
 def transcribe(models: dict, spec: InputSpec, n_steps: int, y_init: dict,
                input_guess: dict | None = None, output_guess: dict | None = None,
-               state_guess: dict | None = None) -> Transcription:
-    """Decision inputs, model outputs and model constraints of one horizon."""
+               state_guess: dict | None = None, structured_hessian: bool = True) -> Transcription:
+    """Decision inputs, model outputs and model constraints of one horizon.
+
+    With ``structured_hessian`` (input-output models only, every other expression of the
+    problem linear) IPOPT's Hessian is assembled from each model's small per-step Hessian,
+    which keeps the KKT system as narrow-banded as the lag window and its evaluation cheap.
+    """
     nlp = NLP()
+    nlp.structured_hessian = structured_hessian and all(isinstance(m, IOModel) for m in models.values())
+    nlp.function_options = jit_options()
     phys = {}
     for name, (lo, hi) in spec.free.items():
         g = 0.0
