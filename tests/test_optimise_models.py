@@ -1,6 +1,8 @@
 # Identified models rebuilt in CasADi reproduce the library's own simulation; a short fuelling NLP solves.
 from __future__ import annotations
 
+import json
+
 import numpy as np
 import pytest
 
@@ -81,3 +83,43 @@ def test_short_fuelling_horizon_meets_torque_and_limits():
     assert sol.constraints["nox_mean"]["value"] <= limit + 1e-3
     # meeting a tighter NOx limit costs fuel
     assert np.mean(sol.inputs["m_inj"]) > np.mean(free_nox.inputs["m_inj"])
+
+
+@pytest.fixture(scope="module")
+def engine_models(tmp_path_factory, fueling_run):
+    """Small NN-NARX models of the engine from the session's test-bed run (few epochs: a CLI test)."""
+    from dyncal_gen.identify.data import load_csv
+    from dyncal_gen.identify.registry import save_model
+
+    folder = tmp_path_factory.mktemp("models")
+    log = fueling_run[0] / "log_aligned.csv"
+    inputs = ("m_inj", "soi", "egr_pos", "vgt_pos", "n_eng")
+    for name in ("tq_brk", "nox_true", "pm"):
+        m = NnarxModel(NnarxSettings(input_delays=2, input_delay_start=0, hidden=(5,), epochs=5,
+                                     warm_start_epochs=10))
+        save_model(m.fit([load_csv(log, inputs, name)]), folder / f"{name}.json")
+    return folder
+
+
+def test_optimise_cli_fuelling_on_engine_models(cli, engine_models, tmp_path):
+    traj = tmp_path / "eudc.csv"
+    cli("cycle", "export", "eudc", "-o", str(traj), check=True)
+    out = tmp_path / "opt.csv"
+    proc = cli("optimise", "--models", str(engine_models), "--trajectory", str(traj), "--limits",
+               "nox=400,pm=20", "--steps", "80", "-o", str(out), "--json")
+    assert proc.returncode == 0, proc.stderr
+    s = json.loads(proc.stdout)
+    for key in ("status", "n_variables", "n_steps", "seconds", "objective", "constraints"):
+        assert key in s
+    assert s["n_steps"] == 80 and s["success"]
+    assert s["constraints"]["nox_mean"]["value"] <= 400 + 1e-6
+    rows = out.read_text().splitlines()
+    assert rows[0].startswith("time_s,") and len(rows) == 81
+
+
+def test_optimise_cli_refuses_bad_limits_and_problems(cli, engine_models, tmp_path):
+    for args, needle in ((["--limits", "nox=100"], "pm"), (["--limits", "nox=1,pm=x"], "--limits"),
+                         (["--limits", "nox=1,pm=1", "--problem", "teleport"], "teleport")):
+        proc = cli("optimise", "--models", str(engine_models), "--trajectory", "missing.csv",
+                   *args, "-o", str(tmp_path / "o.csv"))
+        assert proc.returncode == 2 and "Traceback" not in proc.stderr and needle in proc.stderr

@@ -154,6 +154,9 @@ def fuelling(models_list: list, n_eng, tq_dem, settings: FuellingSettings, guess
     err = tq[:, k0:] - ca.DM(np.asarray(tq_dem[k0:], float).reshape(1, -1))
     nlp.constrain("tracking_low", err + slack, -settings.torque_tolerance, np.inf)
     nlp.constrain("tracking_high", err - slack, -np.inf, settings.torque_tolerance)
+    # an emission model may extrapolate below zero: the optimiser must not buy fuel with that
+    for name in (nox_name, "pm"):
+        nlp.constrain(f"{name}_nonnegative", tr.outputs[name][:, used[name].max_lag:], 0.0, np.inf)
     lo, hi = free["m_inj"]
     fuel_n = ca.sum2(tr.phys["m_inj"]) / (n * (hi - lo))
     objective = fuel_n + settings.slack_weight * ca.sum2(slack) / n / 100.0
@@ -165,3 +168,29 @@ def fuelling(models_list: list, n_eng, tq_dem, settings: FuellingSettings, guess
                                                - settings.torque_tolerance)
     sol.outputs.setdefault("nox", sol.outputs.get(nox_name))
     return sol
+
+
+def fuelling_segments(models_list: list, n_eng, tq_dem, settings: FuellingSettings, n_segments: int,
+                      bounds: dict | None = None) -> dict:
+    """The thesis's segment mode: N sequential NLPs of M steps, each starting where the last ended.
+
+    Each segment carries the emission limits as its own means (as the thesis did), so the
+    whole-cycle means meet them too; returns the concatenated trajectories and per-segment stats.
+    """
+    n = len(tq_dem)
+    if n_segments < 1 or n // n_segments < 20:
+        raise UserInputError(f"{n_segments} segments of {n} steps leave fewer than 20 steps each",
+                             source="--segments")
+    edges = np.linspace(0, n, n_segments + 1).astype(int)
+    parts, stats = [], []
+    for a, b in zip(edges[:-1], edges[1:]):
+        sol = fuelling(models_list, np.asarray(n_eng)[a:b], np.asarray(tq_dem)[a:b], settings, bounds=bounds)
+        parts.append(sol)
+        stats.append({"steps": int(b - a), "status": sol.status, "seconds": round(sol.seconds, 3),
+                      "iterations": sol.iterations, "objective": sol.objective})
+    cat = lambda d, k: np.concatenate([getattr(p, d)[k] for p in parts])  # noqa: E731
+    return {"segments": stats, "inputs": {k: cat("inputs", k) for k in parts[0].inputs},
+            "outputs": {k: cat("outputs", k) for k in parts[0].outputs},
+            "seconds": float(sum(p.seconds for p in parts)),
+            "success": all(p.success for p in parts),
+            "n_variables": int(sum(p.n_variables for p in parts))}
