@@ -105,8 +105,19 @@ class NLP:
         ``-sum_t lam_t A_t' H_f(r_t) A_t``, assembled from the small function's own Hessian."""
         self._hessian_terms.append((block, R, f_small))
 
+    def _objective_hessian(self, x) -> ca.DM:
+        """Upper triangle of the objective's Hessian, which must be constant (linear or quadratic
+        objective, e.g. fuel plus rate penalties); refused otherwise."""
+        h = ca.Function("hf", [x], [ca.triu(ca.hessian(self._f, x)[0])])
+        rng = np.random.default_rng(0)
+        a, b = h(rng.standard_normal(x.numel())), h(rng.standard_normal(x.numel()))
+        if float(ca.norm_inf(a - b)) > 1e-9 * (1.0 + float(ca.norm_inf(a))):
+            raise ValueError("structured Hessian: the objective is not quadratic")
+        return ca.DM(a)
+
     def _hessian_function(self, x) -> ca.Function:
-        """Upper-triangular Lagrangian Hessian from the declared terms (all else linear)."""
+        """Upper-triangular Lagrangian Hessian from the declared terms plus the objective's constant
+        Hessian (every other constraint must be linear)."""
         import scipy.sparse as sps
 
         lam_f = self.sym.sym("lam_f")
@@ -154,7 +165,7 @@ class NLP:
         P = sps.csr_matrix((locals_, ([index[rc] for rc in rows], cols)), shape=(len(entries), n_local))
         nz = ca.mtimes(_scipy_to_dm(P), ca.vertcat(*parts))
         sp = ca.Sparsity.triplet(x.numel(), x.numel(), [rc[0] for rc in entries], [rc[1] for rc in entries])
-        H = self.sym(sp, nz)
+        H = self.sym(sp, nz) + lam_f * self._objective_hessian(x)
         return ca.Function("hess_lag", [x, p, lam_f, lam_g], [H],
                            ["x", "p", "lam_f", "lam_g"], ["triu_hess_gamma_x_x"], self.function_options)
 

@@ -47,6 +47,10 @@ class FuellingSettings:
     """Penalty per Nm of tracking slack, relative to the normalised fuel objective."""
     max_iter: int = 1000
     """IPOPT iteration limit."""
+    rate_weight: float = 0.1
+    """Penalty on the squared step-to-step change of each normalised decision input: it removes
+    the flat directions (soi/EGR/VGT barely matter at light load) that slow IPOPT down, and
+    gives the smooth trajectories the inverse identification needs."""
 
 
 def pick_models(models: list) -> dict:
@@ -154,12 +158,20 @@ def fuelling(models_list: list, n_eng, tq_dem, settings: FuellingSettings, guess
     err = tq[:, k0:] - ca.DM(np.asarray(tq_dem[k0:], float).reshape(1, -1))
     nlp.constrain("tracking_low", err + slack, -settings.torque_tolerance, np.inf)
     nlp.constrain("tracking_high", err - slack, -np.inf, settings.torque_tolerance)
-    # an emission model may extrapolate below zero: the optimiser must not buy fuel with that
+    # an emission model may extrapolate below zero: the optimiser must not buy fuel with that.
+    # Only where the initial point already complies: a start far outside these bounds leaves
+    # IPOPT badly conditioned on long horizons.
     for name in (nox_name, "pm"):
-        nlp.constrain(f"{name}_nonnegative", tr.outputs[name][:, used[name].max_lag:], 0.0, np.inf)
+        k = used[name].max_lag
+        ok = np.flatnonzero(np.asarray(g_out[name])[k:] >= 0.0)
+        if ok.size:
+            nlp.constrain(f"{name}_nonnegative", tr.outputs[name][:, k:][:, ok.tolist()], 0.0, np.inf)
     lo, hi = free["m_inj"]
     fuel_n = ca.sum2(tr.phys["m_inj"]) / (n * (hi - lo))
     objective = fuel_n + settings.slack_weight * ca.sum2(slack) / n / 100.0
+    for name, (lo_b, hi_b) in free.items():
+        z = (tr.phys[name] - lo_b) / (0.5 * (hi_b - lo_b))
+        objective = objective + settings.rate_weight * ca.sumsqr(z[:, 1:] - z[:, :-1]) / n
     # torque within tolerance costs nothing; every Nm beyond it costs slack_weight / 100 per step
     constraints = {"nox_mean": (ca.sum2(tr.outputs[nox_name]) / n, settings.nox_limit),
                    "pm_mean": (ca.sum2(tr.outputs["pm"]) / n, settings.pm_limit)}
