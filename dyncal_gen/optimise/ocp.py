@@ -210,10 +210,13 @@ def jit_options() -> dict:
     """Compile the NLP's functions with the host C compiler when there is one: the MX virtual
     machine costs ~7x more per Hessian evaluation than the compiled code."""
     import shutil
+    import tempfile
 
     if shutil.which("gcc") is None:
         return {}
-    return {"jit": True, "compiler": "shell", "jit_options": {"flags": ["-O1"], "compiler": "gcc"}}
+    tmp = tempfile.gettempdir()   # generated sources and objects never land in the user's folder
+    return {"jit": True, "jit_name": "dyncal_ocp", "jit_temp_suffix": True,
+            "compiler": "shell", "jit_options": {"flags": ["-O1"], "compiler": "gcc", "directory": tmp}}
 
 
 def _dm_to_scipy(m):
