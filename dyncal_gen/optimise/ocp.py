@@ -194,9 +194,10 @@ class NLP:
                                  warm_start_mult_bound_push=1e-6, mu_init=1e-4)
             args.update(x0=warm.x, lam_g0=warm.lam_g, lam_x0=warm.lam_x)
         opts.update(self.function_options)
-        if self.structured_hessian:
-            opts["hess_lag"] = self._hessian_function(x)
-        solver = ca.nlpsol("ocp", "ipopt", {"x": x, "f": self._f, "g": g}, opts)
+        with _InTempDir():
+            if self.structured_hessian:
+                opts["hess_lag"] = self._hessian_function(x)
+            solver = ca.nlpsol("ocp", "ipopt", {"x": x, "f": self._f, "g": g}, opts)
         t0 = time.perf_counter()
         res = solver(**args)
         seconds = time.perf_counter() - t0
@@ -214,9 +215,28 @@ def jit_options() -> dict:
 
     if shutil.which("gcc") is None:
         return {}
-    tmp = tempfile.gettempdir()   # generated sources and objects never land in the user's folder
-    return {"jit": True, "jit_name": "dyncal_ocp", "jit_temp_suffix": True,
-            "compiler": "shell", "jit_options": {"flags": ["-O1"], "compiler": "gcc", "directory": tmp}}
+    tmp = tempfile.gettempdir()
+    return {"jit": True, "compiler": "shell", "jit_options": {"flags": ["-O1"], "compiler": "gcc", "directory": tmp}}
+
+
+class _InTempDir:
+    """Run the NLP build in a private temporary folder: CasADi's JIT writes its C sources to the
+    working directory, and a killed run must not leave them in the user's folder."""
+
+    def __enter__(self):
+        import os
+        import tempfile
+
+        self._old = os.getcwd()
+        self._tmp = tempfile.TemporaryDirectory(prefix="dyncal-jit-")
+        os.chdir(self._tmp.name)
+        return self
+
+    def __exit__(self, *exc):
+        import os
+
+        os.chdir(self._old)
+        self._tmp.cleanup()
 
 
 def _dm_to_scipy(m):
