@@ -2,7 +2,7 @@
 """Benchmark: identify tq_brk, nox_true and pm from a 3000-sample APRBS run of the engine FMU.
 
 Run ``python bench/identify_engine.py [--workdir DIR] [--restarts K]``. It plays
-the study-1 plan (projects/plans/fueling_aprbs.toml, seed 1) with ``dyncal
+the study-1 plan (dyncal_gen/testbed/plans/fueling_aprbs.toml, seed 1) with ``dyncal
 excite`` for training and the same plan with seed 2 as a separate validation
 run, then fits, per output, the thesis's NN-NARX (5 input delays, 1 output
 delay, 10 tanh neurons; the engine reacts within one 0.1 s sample, so the input
@@ -34,7 +34,7 @@ from dyncal_gen.identify import evaluate, load_csv, make_model
 from dyncal_gen.identify.threads import limit_threads
 
 ROOT = Path(__file__).resolve().parents[1]
-PLAN = ROOT / "projects" / "plans" / "fueling_aprbs.toml"
+PLAN = ROOT / "dyncal_gen" / "testbed" / "plans" / "fueling_aprbs.toml"
 INPUTS = ["m_inj", "soi", "egr_pos", "vgt_pos", "n_eng"]
 THESIS_R2 = {"tq_brk": 98.41, "nox_true": 97.44, "pm": 87.75}
 

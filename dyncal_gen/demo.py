@@ -135,7 +135,9 @@ def _excite(out: Path, fmu) -> dict:
     from .fileio import read_toml, write_text_atomic as write
     from .testbed.session import run_session
 
-    plan = Path(__file__).resolve().parents[1] / "projects" / "plans" / "fueling_aprbs.toml"
+    from .testbed.plan import SHIPPED_PLANS
+
+    plan = SHIPPED_PLANS / "fueling_aprbs.toml"
     runs = {}
     for label, seed in (("train", 1), ("validation", 2)):
         spec = out / "excite" / f"plan_{label}.toml"

@@ -53,7 +53,9 @@ def fueling_run(tmp_path_factory, engine_fmu):
 
     from dyncal_gen.testbed.session import run_session
 
-    plan = Path(__file__).resolve().parents[1] / "projects" / "plans" / "fueling_aprbs.toml"
+    from dyncal_gen.testbed.plan import SHIPPED_PLANS
+
+    plan = SHIPPED_PLANS / "fueling_aprbs.toml"
     out = tmp_path_factory.mktemp("fueling-run")
     summary = run_session(plan, out, engine_fmu)
     return out, summary

@@ -13,7 +13,7 @@ from dyncal_gen.testbed import excitation
 from dyncal_gen.testbed.logs import read_mdf4
 from dyncal_gen.testbed.plan import TestPlan, build_plan
 
-PLANS = Path(__file__).resolve().parents[1] / "projects" / "plans"
+from dyncal_gen.testbed.plan import SHIPPED_PLANS as PLANS
 
 
 def test_aprbs_is_seeded_bounded_and_holds():

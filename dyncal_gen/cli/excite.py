@@ -8,7 +8,7 @@ from ..errors import UserInputError
 
 def register(subparsers) -> None:
     p = subparsers.add_parser("excite", help="design and run a transient identification test")
-    p.add_argument("plan", help="test plan specification (TOML)")
+    p.add_argument("plan", help="test plan specification (TOML path, or a shipped plan: fueling_aprbs)")
     p.add_argument("--engine", default="passenger-1.5l", help="engine name or TOML (built and cached)")
     p.add_argument("--fmu", help="run this FMU instead (ours, or a user's with --port-map)")
     p.add_argument("--port-map", help="port-map TOML for a user FMU")
@@ -27,14 +27,15 @@ def run(args) -> int:
     from ..engine.portmap import PortMap
     from ..testbed.session import run_session
 
-    if not Path(args.plan).is_file():
-        raise UserInputError("file not found", source=args.plan)
+    from ..testbed.plan import resolve_plan
+
+    plan = resolve_plan(args.plan)
     port_map = PortMap.load(args.port_map) if args.port_map else None
     fmu = Path(args.fmu) if args.fmu else cached_fmu(args.engine)
     params = dict(port_map.parameters) if port_map else {}
     if args.noise:
         params.update(noise_on=1.0, noise_seed=float(args.noise_seed))
-    summary = run_session(args.plan, args.output, fmu, parameters=params, port_map=port_map,
+    summary = run_session(plan, args.output, fmu, parameters=params, port_map=port_map,
                           cycle=args.cycle, split=args.split)
     if args.json:
         emit_json(summary)

@@ -58,7 +58,9 @@ def default_training_log(engine: str = "passenger-1.5l") -> dict:
     from ..engine.build import cached_fmu
     from ..testbed.session import run_session
 
-    plan = Path(__file__).resolve().parents[2] / "projects" / "plans" / "fueling_aprbs.toml"
+    from ..testbed.plan import SHIPPED_PLANS
+
+    plan = SHIPPED_PLANS / "fueling_aprbs.toml"
     with tempfile.TemporaryDirectory() as tmp:
         run_session(plan, tmp, cached_fmu(engine))
         return _read_log(Path(tmp) / "train.csv")

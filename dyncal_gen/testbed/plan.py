@@ -51,6 +51,23 @@ from ..fileio import read_toml, write_text_atomic
 from ..signals import SIGNALS
 from . import excitation
 
+SHIPPED_PLANS = Path(__file__).resolve().parent / "plans"
+"""Test plans shipped with the package (the thesis's studies)."""
+
+
+def resolve_plan(name_or_path) -> Path:
+    """A plan specification by path, or by the name of a shipped plan (e.g. ``fueling_aprbs``)."""
+    path = Path(name_or_path)
+    if path.is_file():
+        return path
+    shipped = SHIPPED_PLANS / f"{name_or_path}.toml"
+    if shipped.is_file():
+        return shipped
+    names = ", ".join(sorted(q.stem for q in SHIPPED_PLANS.glob("*.toml")))
+    raise UserInputError(f"plan file not found; expected a TOML path or a shipped plan ({names})",
+                         source=str(name_or_path))
+
+
 PLAYABLE = ("n_eng", "tq_dem", "m_inj", "soi", "egr_pos", "vgt_pos", "p_boost_sp", "egr_rate_sp")
 SIGNAL_KINDS = ("aprbs", "prbs", "chirp", "alternating", "constant")
 
