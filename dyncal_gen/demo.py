@@ -26,8 +26,9 @@ from pathlib import Path
 
 import numpy as np
 
-from .fileio import write_bytes_atomic, write_json_atomic, write_text_atomic
+from .fileio import write_bytes_atomic, write_json_atomic
 from .scoring import score_run
+from .testbed.logs import write_csv
 
 #: Fixed actuator settings of the demo run (a mid-range base calibration).
 FIXED_SETTINGS = {"soi": -5.0, "egr_pos": 30.0, "vgt_pos": 50.0}
@@ -69,16 +70,6 @@ def drive_cycle(fmu, traj, settings: dict, loop_settings=None) -> dict:
                 if k in log:
                     log[k][i] = v
     return log
-
-
-def log_to_csv(log: dict) -> str:
-    """The log as CSV with fixed formatting (same run, same bytes)."""
-    buf = io.StringIO()
-    buf.write(",".join(LOG_COLUMNS) + "\n")
-    cols = [log[c] for c in LOG_COLUMNS]
-    for row in zip(*cols):
-        buf.write(",".join(f"{v:.6g}" for v in row) + "\n")
-    return buf.getvalue()
 
 
 def plot_log(log: dict, title: str) -> bytes:
@@ -132,7 +123,7 @@ def _stage(stages: dict, name: str, progress, number: int, total: int, text: str
 
 def _excite(out: Path, fmu) -> dict:
     """Training (seed 1) and validation (seed 2) runs of the study-1 test plan."""
-    from .fileio import read_toml, write_text_atomic as write
+    from .fileio import read_toml, write_text_atomic
     from .testbed.session import run_session
 
     from .testbed.plan import SHIPPED_PLANS
@@ -144,7 +135,7 @@ def _excite(out: Path, fmu) -> dict:
         text = plan.read_text()
         if read_toml(plan)["excite"].get("seed") != seed:
             text = text.replace("seed = 1", f"seed = {seed}", 1)
-        write(spec, text)
+        write_text_atomic(spec, text)
         runs[label] = run_session(spec, out / "excite" / label, fmu, split=0.95)
     return {"train_samples": runs["train"]["samples"], "validation_samples": runs["validation"]["samples"],
             "nox_delay_s": runs["train"]["delays"].get("nox", {}).get("seconds"),
@@ -221,7 +212,7 @@ def run_demo(out_dir, engine: str = "passenger-1.5l", cycle: str = "eudc", progr
         rec["samples"] = len(traj.time_s)
     with _stage(stages, "drive", progress, 3, total, f"{cycle}, fuel loop, fixed soi/egr/vgt {FIXED_SETTINGS}") as rec:
         log = drive_cycle(fmu, traj, FIXED_SETTINGS)
-        write_text_atomic(out / f"{cycle}_fixed_settings.csv", log_to_csv(log))
+        write_csv(out / f"{cycle}_fixed_settings.csv", log)
         write_bytes_atomic(out / f"{cycle}_fixed_settings.png",
                            plot_log(log, f"{engine} over the {cycle.upper()}, fixed soi/EGR/VGT"))
         rec.update(score_run(log))
